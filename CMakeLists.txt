@@ -1,0 +1,101 @@
+cmake_minimum_required(VERSION 3.10)
+project(mono_msckf)
+
+# Release by default: the filter is meant to run fast; no -march=native so a
+# binary built here runs on any x86-64 robot computer.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# MONO_MSCKF_CORE_ONLY builds the ROS-free core, its tests and benchmarks with
+# plain CMake (no catkin, no ROS): the fast loop for algorithm work.
+option(MONO_MSCKF_CORE_ONLY "Build only the ROS-free core, tests and benchmarks" OFF)
+option(MONO_MSCKF_TSAN "Build with ThreadSanitizer" OFF)
+if(MONO_MSCKF_TSAN)
+  add_compile_options(-fsanitize=thread -g)
+  add_link_options(-fsanitize=thread)
+endif()
+
+find_package(Eigen3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d video calib3d imgcodecs)
+
+# SuiteSparse ships no CMake config on Debian 12 / Ubuntu 20.04: find SPQR by hand.
+find_path(SPQR_INCLUDE_DIR SuiteSparseQR.hpp PATH_SUFFIXES suitesparse)
+find_library(SPQR_LIBRARY spqr)
+find_library(CHOLMOD_LIBRARY cholmod)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig)
+if(NOT SPQR_INCLUDE_DIR OR NOT SPQR_LIBRARY OR NOT CHOLMOD_LIBRARY)
+  message(FATAL_ERROR "SuiteSparse (SPQR, CHOLMOD) not found: run scripts/setup.sh (apt: libsuitesparse-dev)")
+endif()
+set(SUITESPARSE_LIBRARIES ${SPQR_LIBRARY} ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+
+if(NOT MONO_MSCKF_CORE_ONLY)
+  find_package(catkin REQUIRED COMPONENTS
+    roscpp nodelet pluginlib std_msgs sensor_msgs nav_msgs geometry_msgs
+    diagnostic_msgs diagnostic_updater std_srvs tf2 tf2_ros cv_bridge
+    image_transport rosbag message_generation)
+  add_message_files(DIRECTORY msg)
+  generate_messages(DEPENDENCIES std_msgs)
+  catkin_package(
+    INCLUDE_DIRS include
+    LIBRARIES mono_msckf_core
+    CATKIN_DEPENDS roscpp nodelet std_msgs sensor_msgs nav_msgs message_runtime)
+  set(MONO_MSCKF_BIN_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+else()
+  set(MONO_MSCKF_BIN_DIR ${CMAKE_BINARY_DIR}/bin)
+endif()
+
+# ---------------------------------------------------------------------------
+# Core library: every algorithm, no ROS. One concept per file; the glob lets
+# each component add files without touching this list.
+file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
+add_library(mono_msckf_core ${CORE_SOURCES})
+target_include_directories(mono_msckf_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+target_include_directories(mono_msckf_core SYSTEM PUBLIC
+  ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS} ${SPQR_INCLUDE_DIR})
+target_link_libraries(mono_msckf_core PUBLIC ${OpenCV_LIBS} ${SUITESPARSE_LIBRARIES})
+
+# ---------------------------------------------------------------------------
+# Tests (gtest) and benchmarks on the core. test/support holds shared test
+# utilities (analytic trajectories, the feature-level simulator).
+enable_testing()
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+file(GLOB_RECURSE TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/support/*.cpp)
+add_library(mono_msckf_test_support STATIC ${TEST_SUPPORT_SOURCES} ${PROJECT_SOURCE_DIR}/test/support/empty.cpp)
+target_include_directories(mono_msckf_test_support PUBLIC ${PROJECT_SOURCE_DIR}/test)
+target_link_libraries(mono_msckf_test_support PUBLIC mono_msckf_core)
+target_compile_definitions(mono_msckf_test_support PUBLIC
+  MONO_MSCKF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MONO_MSCKF_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+file(GLOB CORE_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/core/test_*.cpp)
+foreach(test_src ${CORE_TESTS})
+  get_filename_component(test_name ${test_src} NAME_WE)
+  add_executable(${test_name} ${test_src})
+  target_link_libraries(${test_name} mono_msckf_test_support GTest::GTest GTest::Main Threads::Threads)
+  set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${test_name} COMMAND ${test_name})
+endforeach()
+
+file(GLOB BENCHES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.cpp)
+foreach(bench_src ${BENCHES})
+  get_filename_component(bench_name ${bench_src} NAME_WE)
+  add_executable(${bench_name} ${bench_src})
+  target_link_libraries(${bench_name} mono_msckf_test_support)
+  set_target_properties(${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endforeach()
+
+# ---------------------------------------------------------------------------
+# ROS adapters (nodelets, offline runner): see src/ros/CMakeLists.txt.
+if(NOT MONO_MSCKF_CORE_ONLY AND EXISTS ${PROJECT_SOURCE_DIR}/src/ros/CMakeLists.txt)
+  include(${PROJECT_SOURCE_DIR}/src/ros/CMakeLists.txt)
+endif()

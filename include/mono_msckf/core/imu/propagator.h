@@ -1,0 +1,81 @@
+// IMU propagation between two consecutive samples: nominal state, error-state transition
+// Phi(k+1,k) and discrete process noise Q(k) (paper sections 3-4).
+//
+// Rotation model (paper 4.2.1): the axis-angle from b_k to b_{k+1} is the two-sample fit of
+// eq. 65, phi = (w_k + w_{k+1}) dt / 2 + (w_k x w_{k+1}) dt^2 / 12, and the rotation at
+// tau = t_k + s dt is Exp(s phi) (eq. 55). Velocity and position integrate the linearly
+// interpolated specific force through that same rotation, with Exp(s phi) expanded to third
+// order in its Rodrigues series (exact to ~|phi|^4, below 1e-8 at 200 Hz and 2 rad/s), so the
+// nominal propagation and every Phi block below are integrals of one and the same polynomial model.
+//
+// Transition models:
+//  * kClosedForm: every integral of eq. 38-47 solved in closed form on the model above. It is the
+//    paper's "fully linear closed-form" formulation (eq. 69) without its truncations (eq. 69 keeps
+//    only the [phi x] term of Exp(s phi) and approximates the specific force through p and v).
+//  * kPaperEq69: eq. 37-49 with the integrals exactly as printed in eq. 69.
+//  * kFirstOrder: I + F dt with F of eq. 30, the usual first-order discretization (for comparison).
+// Process noise (eq. 72): Q = Phi G q G^T Phi^T dt, q = diag(n_g^2, n_a^2, n_wg^2, n_wa^2).
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "mono_msckf/core/imu/imu_types.h"
+
+namespace mono_msckf {
+
+enum class TransitionModel { kClosedForm, kPaperEq69, kFirstOrder };
+
+struct PropagatorOptions {
+  Vec3 gravity_in_w = Vec3(0.0, 0.0, -9.81);   // m/s^2, world z up
+  ImuNoise noise;
+  TransitionModel model = TransitionModel::kClosedForm;
+  // A step longer than this is bridged with a warning (a dropped sample or two).
+  double warn_dt_s = 0.02;
+  // A step longer than this is an IMU gap: refused, the state is left untouched.
+  double max_dt_s = 0.5;
+
+  std::string validate() const;  // empty when valid, else names the parameter
+};
+
+enum class StepStatus {
+  kOk,
+  kBridgedLongStep,   // propagated, but dt > warn_dt_s
+  kNonFiniteSample,   // refused
+  kNonPositiveDt,     // refused: duplicate or backwards timestamp
+  kGapTooLong,        // refused: dt > max_dt_s
+  kNonFiniteState,    // refused: the state given was already corrupt
+};
+const char* toString(StepStatus status);
+inline bool propagated(StepStatus s) { return s == StepStatus::kOk || s == StepStatus::kBridgedLongStep; }
+
+class ImuPropagator {
+ public:
+  explicit ImuPropagator(const PropagatorOptions& options);
+
+  // Propagates `state` from s0.t_s to s1.t_s using both samples (two-sample rotation fit).
+  // state->t_s is set to s1.t_s. Phi and Q (15x15) may be null. On a refused step nothing is
+  // written.
+  StepStatus propagate(const ImuSample& s0, const ImuSample& s1, ImuState* state, Mat15* Phi,
+                       Mat15* Q) const;
+
+  // The discrete process noise of eq. 72 for a given Phi and dt.
+  Mat15 processNoise(const Mat15& Phi, double dt) const;
+
+  const PropagatorOptions& options() const { return options_; }
+
+ private:
+  PropagatorOptions options_;
+  Vec15 noise_diag_;  // diag(G q G^T): R R^T = I makes it constant
+};
+
+// Two-sample axis-angle of eq. 65 from two bias-corrected gyro readings.
+Vec3 twoSampleAxisAngle(const Vec3& w0, const Vec3& w1, double dt);
+
+// Error-state covariance propagation for the IMU block and its cross-covariance with every
+// later block (extrinsics, clones): P_II <- Phi P_II Phi^T + Q, P_IX <- Phi P_IX, P_XI = P_IX^T.
+// The IMU block must be the first 15 rows/cols of P.
+void propagateCovariance(const Mat15& Phi, const Mat15& Q, Eigen::MatrixXd* P);
+
+}  // namespace mono_msckf

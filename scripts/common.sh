@@ -1,0 +1,19 @@
+# Shared by the scripts in scripts/: paths and the ROS environment. Source it, do not run it.
+# Debian's ROS tools need Debian's python3, not a pyenv/conda one that may shadow it.
+MONO_MSCKF_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+MONO_MSCKF_BUILD="${MONO_MSCKF_BUILD:-$MONO_MSCKF_ROOT/build}"
+MONO_MSCKF_WS="$MONO_MSCKF_BUILD/ws"
+MONO_MSCKF_VENV="${MONO_MSCKF_VENV:-$MONO_MSCKF_ROOT/.venv}"
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
+
+log() { printf '[mono_msckf] %s\n' "$*" >&2; }
+
+# Sources the catkin devel space (ROS_PACKAGE_PATH, plugin paths) if it was built.
+source_ros_ws() {
+  if [ -f "$MONO_MSCKF_WS/devel/setup.bash" ]; then
+    set +u
+    # shellcheck disable=SC1091
+    source "$MONO_MSCKF_WS/devel/setup.bash"
+    set -u
+  fi
+}

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Builds and runs every test: gtest unit tests of the core (ctest), pytest for the Python tools,
+# and the rostest integration tests. Does its own set-up on a fresh machine. Exits non-zero on any
+# failure; the output ends with the runners' summary lines.
+# Usage: scripts/test.sh [--no-setup] [--quick]   (--quick skips the rostest integration tests)
+set -uo pipefail
+source "$(dirname "$0")/common.sh"
+
+do_setup=1; quick=0
+for arg in "$@"; do
+  case "$arg" in
+    --no-setup) do_setup=0 ;;
+    --quick) quick=1 ;;
+    *) log "unknown option $arg"; exit 2 ;;
+  esac
+done
+
+if [ "$do_setup" = 1 ]; then
+  "$MONO_MSCKF_ROOT/scripts/setup.sh" || { log "setup failed"; exit 1; }
+fi
+source_ros_ws
+
+summary=()
+status=0
+
+log "gtest (ctest) on the core"
+ctest_log="$MONO_MSCKF_BUILD/ctest.log"
+( cd "$MONO_MSCKF_WS/build/mono_msckf" 2>/dev/null || cd "$MONO_MSCKF_WS/build"; ctest --output-on-failure --timeout 900 ) 2>&1 | tee "$ctest_log"
+ctest_rc=${PIPESTATUS[0]}
+[ "$ctest_rc" = 0 ] || status=1
+summary+=("ctest: $(grep -E 'tests passed|tests failed' "$ctest_log" | tail -1)")
+
+if [ -d "$MONO_MSCKF_ROOT/test/scripts" ] && ls "$MONO_MSCKF_ROOT"/test/scripts/test_*.py >/dev/null 2>&1; then
+  log "pytest on scripts/"
+  pytest_log="$MONO_MSCKF_BUILD/pytest.log"
+  "$MONO_MSCKF_VENV/bin/python" -m pytest -q "$MONO_MSCKF_ROOT/test/scripts" 2>&1 | tee "$pytest_log"
+  [ "${PIPESTATUS[0]}" = 0 ] || status=1
+  summary+=("pytest: $(tail -1 "$pytest_log")")
+fi
+
+if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; then
+  log "rostest integration tests"
+  for t in "$MONO_MSCKF_ROOT"/test/ros/*.test; do
+    rt_log="$MONO_MSCKF_BUILD/rostest_$(basename "$t" .test).log"
+    rostest --text "$t" 2>&1 | tee "$rt_log"
+    rc=${PIPESTATUS[0]}
+    [ "$rc" = 0 ] || status=1
+    summary+=("rostest $(basename "$t"): $(grep -E '^ \* RESULT|^SUMMARY' -A0 "$rt_log" | tail -1) rc=$rc")
+  done
+fi
+
+echo
+echo "==== test summary ===="
+for line in "${summary[@]}"; do echo "$line"; done
+[ "$status" = 0 ] && echo "ALL TESTS PASSED" || echo "SOME TESTS FAILED"
+exit "$status"
