@@ -13,6 +13,10 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports false positives inside Eigen 3.4 expression templates.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 
 # MONO_MSCKF_CORE_ONLY builds the ROS-free core, its tests and benchmarks with
 # plain CMake (no catkin, no ROS): the fast loop for algorithm work.
@@ -41,8 +45,11 @@ if(NOT MONO_MSCKF_CORE_ONLY)
     roscpp nodelet pluginlib std_msgs sensor_msgs nav_msgs geometry_msgs
     diagnostic_msgs diagnostic_updater std_srvs tf2 tf2_ros cv_bridge
     image_transport rosbag message_generation)
-  add_message_files(DIRECTORY msg)
-  generate_messages(DEPENDENCIES std_msgs)
+  file(GLOB MSG_FILES RELATIVE ${PROJECT_SOURCE_DIR}/msg ${PROJECT_SOURCE_DIR}/msg/*.msg)
+  if(MSG_FILES)
+    add_message_files(DIRECTORY msg FILES ${MSG_FILES})
+    generate_messages(DEPENDENCIES std_msgs)
+  endif()
   catkin_package(
     INCLUDE_DIRS include
     LIBRARIES mono_msckf_core

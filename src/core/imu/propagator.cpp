@@ -1,5 +1,6 @@
 #include "mono_msckf/core/imu/propagator.h"
 
+#include <cassert>
 #include <cmath>
 #include <sstream>
 
@@ -192,20 +193,65 @@ Mat15 ImuPropagator::processNoise(const Mat15& Phi, double dt) const {
   return 0.5 * (Q + Q.transpose());
 }
 
+namespace {
+
+// X <- Phi X for a 15-row block X, using the fixed sparsity of every IMU transition (eq. 74, and
+// any product of such matrices): the dtheta rows depend only on dtheta and dbg, the bias rows are
+// identity, dv does not depend on dp. 8 3x3 block products per column instead of 25.
+template <typename Derived>
+void applyTransitionRows(const Mat15& Phi, Eigen::MatrixBase<Derived>& X) {
+  auto th = X.template middleRows<3>(kErrTheta);
+  auto v = X.template middleRows<3>(kErrVel);
+  auto p = X.template middleRows<3>(kErrPos);
+  const auto bg = X.template middleRows<3>(kErrBg);
+  const auto ba = X.template middleRows<3>(kErrBa);
+  // p first: it needs the old dtheta and dv; then dv (needs old dtheta); then dtheta.
+  p += Phi.block<3, 3>(kErrPos, kErrTheta) * th + Phi.block<3, 3>(kErrPos, kErrVel) * v +
+       Phi.block<3, 3>(kErrPos, kErrBg) * bg + Phi.block<3, 3>(kErrPos, kErrBa) * ba;
+  v += Phi.block<3, 3>(kErrVel, kErrTheta) * th + Phi.block<3, 3>(kErrVel, kErrBg) * bg +
+       Phi.block<3, 3>(kErrVel, kErrBa) * ba;
+  th += Phi.block<3, 3>(kErrTheta, kErrBg) * bg;
+}
+
+}  // namespace
+
+bool hasImuTransitionStructure(const Mat15& Phi, double tol) {
+  Mat15 pattern = Phi;
+  // Blocks that must be exactly identity or zero.
+  auto block = [&](int r, int c) { return pattern.block<3, 3>(r, c); };
+  const Mat3 I = Mat3::Identity();
+  double worst = 0.0;
+  auto check = [&](int r, int c, bool identity) {
+    worst = std::max(worst, (block(r, c) - (identity ? I : Mat3::Zero())).cwiseAbs().maxCoeff());
+  };
+  check(kErrTheta, kErrTheta, true);
+  check(kErrTheta, kErrVel, false);
+  check(kErrTheta, kErrPos, false);
+  check(kErrTheta, kErrBa, false);
+  check(kErrVel, kErrVel, true);
+  check(kErrVel, kErrPos, false);
+  check(kErrPos, kErrPos, true);
+  for (int c = 0; c < kImuErrorDim; c += 3) {
+    check(kErrBg, c, c == kErrBg);
+    check(kErrBa, c, c == kErrBa);
+  }
+  return worst <= tol;
+}
+
 void propagateCovariance(const Mat15& Phi, const Mat15& Q, Eigen::MatrixXd* P) {
+  assert(hasImuTransitionStructure(Phi, 1e-12));
   const Eigen::Index n_other = P->cols() - kImuErrorDim;
-  const Mat15 P_II = P->topLeftCorner<kImuErrorDim, kImuErrorDim>();
-  Mat15 P_II_new;
-  P_II_new.noalias() = Phi * P_II * Phi.transpose();
-  P_II_new += Q;
-  P->topLeftCorner<kImuErrorDim, kImuErrorDim>() = 0.5 * (P_II_new + P_II_new.transpose());
+  // P_II <- Phi P_II Phi^T + Q, as two structured row passes.
+  Mat15 A = P->topLeftCorner<kImuErrorDim, kImuErrorDim>();
+  applyTransitionRows(Phi, A);
+  Mat15 B = A.transpose();
+  applyTransitionRows(Phi, B);
+  B += Q;
+  P->topLeftCorner<kImuErrorDim, kImuErrorDim>() = 0.5 * (B + B.transpose());
   if (n_other > 0) {
-    // Column-wise so no dynamic temporary is allocated on this hot path.
-    for (Eigen::Index c = 0; c < n_other; ++c) {
-      const Vec15 col = P->block<kImuErrorDim, 1>(0, kImuErrorDim + c);
-      P->block<kImuErrorDim, 1>(0, kImuErrorDim + c).noalias() = Phi * col;
-    }
-    P->bottomLeftCorner(n_other, kImuErrorDim) = P->topRightCorner(kImuErrorDim, n_other).transpose();
+    auto P_IX = P->topRightCorner(kImuErrorDim, n_other);
+    applyTransitionRows(Phi, P_IX);
+    P->bottomLeftCorner(n_other, kImuErrorDim) = P_IX.transpose();
   }
 }
 

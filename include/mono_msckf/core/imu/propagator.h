@@ -75,7 +75,11 @@ Vec3 twoSampleAxisAngle(const Vec3& w0, const Vec3& w1, double dt);
 
 // Error-state covariance propagation for the IMU block and its cross-covariance with every
 // later block (extrinsics, clones): P_II <- Phi P_II Phi^T + Q, P_IX <- Phi P_IX, P_XI = P_IX^T.
-// The IMU block must be the first 15 rows/cols of P.
+// The IMU block must be the first 15 rows/cols of P. Phi must have the structure of eq. 74 (or be
+// a product of such transitions): it is exploited for speed, checked in debug builds.
 void propagateCovariance(const Mat15& Phi, const Mat15& Q, Eigen::MatrixXd* P);
+
+// True when Phi has the block structure of eq. 74 (identity / zero blocks where the paper has them).
+bool hasImuTransitionStructure(const Mat15& Phi, double tol);
 
 }  // namespace mono_msckf
