@@ -6,6 +6,14 @@ MONO_MSCKF_WS="$MONO_MSCKF_BUILD/ws"
 MONO_MSCKF_VENV="${MONO_MSCKF_VENV:-$MONO_MSCKF_ROOT/.venv}"
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 
+# On Ubuntu 20.04 ROS Noetic lives in /opt/ros/noetic; Debian's ROS is in /usr already.
+if [ -f /opt/ros/noetic/setup.bash ] && [ -z "${ROS_DISTRO:-}" ]; then
+  set +u
+  # shellcheck disable=SC1091
+  source /opt/ros/noetic/setup.bash
+  set -u
+fi
+
 log() { printf '[mono_msckf] %s\n' "$*" >&2; }
 
 # Sources the catkin devel space (ROS_PACKAGE_PATH, plugin paths) if it was built.

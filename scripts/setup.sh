@@ -31,6 +31,18 @@ APT_PACKAGES=(
   xvfb imagemagick python3-venv python3-pip python3-yaml
 )
 
+# Ubuntu 20.04 + ROS Noetic (packages from the ROS apt repository, which must already be set up).
+if grep -q 'VERSION_CODENAME=focal' /etc/os-release 2>/dev/null; then
+  APT_PACKAGES=(
+    build-essential cmake pkg-config git
+    ros-noetic-ros-base ros-noetic-nodelet ros-noetic-tf2-ros ros-noetic-cv-bridge
+    ros-noetic-image-transport ros-noetic-rosbag ros-noetic-diagnostic-updater ros-noetic-rostest
+    ros-noetic-std-srvs ros-noetic-nav-msgs ros-noetic-tf2-geometry-msgs ros-noetic-rviz
+    libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
+    xvfb imagemagick python3-venv python3-pip python3-yaml
+  )
+fi
+
 if [ "$do_apt" = 1 ]; then
   missing=()
   for p in "${APT_PACKAGES[@]}"; do

@@ -22,6 +22,8 @@ source_ros_ws
 
 summary=()
 status=0
+passed=0
+failed=0
 
 log "gtest (ctest) on the core"
 ctest_log="$MONO_MSCKF_BUILD/ctest.log"
@@ -29,13 +31,22 @@ ctest_log="$MONO_MSCKF_BUILD/ctest.log"
 ctest_rc=${PIPESTATUS[0]}
 [ "$ctest_rc" = 0 ] || status=1
 summary+=("ctest: $(grep -E 'tests passed|tests failed' "$ctest_log" | tail -1)")
+ct_total=$(grep -oE 'out of [0-9]+' "$ctest_log" | tail -1 | grep -oE '[0-9]+' || echo 0)
+ct_failed=$(grep -oE '[0-9]+ tests failed' "$ctest_log" | tail -1 | grep -oE '^[0-9]+' || echo 0)
+[ "$ctest_rc" = 0 ] || [ "${ct_failed:-0}" -gt 0 ] || ct_failed=1
+passed=$((passed + ${ct_total:-0} - ${ct_failed:-0})); failed=$((failed + ${ct_failed:-0}))
 
 if [ -d "$MONO_MSCKF_ROOT/test/scripts" ] && ls "$MONO_MSCKF_ROOT"/test/scripts/test_*.py >/dev/null 2>&1; then
   log "pytest on scripts/"
   pytest_log="$MONO_MSCKF_BUILD/pytest.log"
   "$MONO_MSCKF_VENV/bin/python" -m pytest -q "$MONO_MSCKF_ROOT/test/scripts" 2>&1 | tee "$pytest_log"
-  [ "${PIPESTATUS[0]}" = 0 ] || status=1
+  py_rc=${PIPESTATUS[0]}
+  [ "$py_rc" = 0 ] || status=1
   summary+=("pytest: $(tail -1 "$pytest_log")")
+  py_passed=$(tail -1 "$pytest_log" | grep -oE '[0-9]+ passed' | grep -oE '[0-9]+' || echo 0)
+  py_failed=$(tail -1 "$pytest_log" | grep -oE '[0-9]+ (failed|error)' | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')
+  [ "$py_rc" = 0 ] || [ "${py_failed:-0}" -gt 0 ] || py_failed=1
+  passed=$((passed + ${py_passed:-0})); failed=$((failed + ${py_failed:-0}))
 fi
 
 if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; then
@@ -44,7 +55,7 @@ if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; th
     rt_log="$MONO_MSCKF_BUILD/rostest_$(basename "$t" .test).log"
     rostest --text "$t" 2>&1 | tee "$rt_log"
     rc=${PIPESTATUS[0]}
-    [ "$rc" = 0 ] || status=1
+    if [ "$rc" = 0 ]; then passed=$((passed + 1)); else status=1; failed=$((failed + 1)); fi
     summary+=("rostest $(basename "$t"): $(grep -E '^ \* RESULT|^SUMMARY' -A0 "$rt_log" | tail -1) rc=$rc")
   done
 fi
@@ -53,4 +64,5 @@ echo
 echo "==== test summary ===="
 for line in "${summary[@]}"; do echo "$line"; done
 [ "$status" = 0 ] && echo "ALL TESTS PASSED" || echo "SOME TESTS FAILED"
+echo "tests: $passed passed, $failed failed"
 exit "$status"
