@@ -12,9 +12,7 @@ for arg in "$@"; do
   esac
 done
 [ "$build" = 1 ] && "$MONO_MSCKF_ROOT/scripts/setup.sh" --no-venv
-bench_dir="$MONO_MSCKF_WS/devel/lib/mono_msckf/../../../build/mono_msckf/bench"
-[ -d "$bench_dir" ] || bench_dir="$MONO_MSCKF_WS/build/bench"
-[ -d "$bench_dir" ] || bench_dir="$(find "$MONO_MSCKF_WS/build" -type d -name bench | head -1)"
+bench_dir="$MONO_MSCKF_WS/build/mono_msckf/bench"
 [ "${#names[@]}" -gt 0 ] || names=($(ls "$bench_dir"))
 log "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
 for n in "${names[@]}"; do

@@ -3,6 +3,7 @@
 MONO_MSCKF_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MONO_MSCKF_BUILD="${MONO_MSCKF_BUILD:-$MONO_MSCKF_ROOT/build}"
 MONO_MSCKF_WS="$MONO_MSCKF_BUILD/ws"
+MONO_MSCKF_PKG_BUILD="$MONO_MSCKF_WS/build/mono_msckf"   # tests/ and bench/ binaries live here
 MONO_MSCKF_VENV="${MONO_MSCKF_VENV:-$MONO_MSCKF_ROOT/.venv}"
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 
