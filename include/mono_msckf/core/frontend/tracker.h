@@ -1,0 +1,64 @@
+// Pyramidal Lucas-Kanade tracking from the previous frame to the current one, optionally seeded with
+// predicted positions (the gyro-predicted rotation, see predictWithRotation), with a forward-backward
+// check: a point is kept only if tracking it back from the current frame lands within
+// fb_threshold_px of where it started (catches drift onto a neighbouring corner and occlusions).
+#pragma once
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "mono_msckf/core/camera/camera_model.h"
+#include "mono_msckf/core/math/quaternion.h"
+
+namespace mono_msckf {
+
+struct KltOptions {
+  int window_px = 21;             // square search window at every level
+  int pyramid_levels = 3;         // levels including the full-resolution one (OpenCV maxLevel = levels - 1)
+  int max_iterations = 30;
+  double epsilon_px = 0.01;       // stop when an iteration moves less than this
+  double min_eig_threshold = 1e-4;  // OpenCV's minEigThreshold: rejects textureless windows
+  bool forward_backward = true;
+  double fb_threshold_px = 1.0;
+  int border_px = 2;              // tracked points closer than this to the edge are dropped
+
+  std::string validate() const;
+  void print(std::ostream& os) const;
+};
+
+class KltTracker {
+ public:
+  explicit KltTracker(const KltOptions& options) : options_(options) {}
+
+  // Pyramid (with derivatives) of an 8-bit gray image, built once per frame and reused as the
+  // "previous" pyramid at the next frame.
+  void buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const;
+
+  // Tracks prev_px from prev to cur. predicted_px (same size as prev_px, or null) seeds the search.
+  // ok[i] = 1 when point i was tracked, passed the forward-backward check and lies inside the image.
+  void track(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
+             const cv::Size& image_size, const std::vector<cv::Point2f>& prev_px,
+             const std::vector<cv::Point2f>* predicted_px, std::vector<cv::Point2f>* cur_px,
+             std::vector<unsigned char>* ok) const;
+
+  const KltOptions& options() const { return options_; }
+
+ private:
+  KltOptions options_;
+  // Scratch buffers, reused to avoid per-frame allocations.
+  mutable std::vector<cv::Point2f> back_;
+  mutable std::vector<unsigned char> status_, status_back_;
+  mutable std::vector<float> err_;
+};
+
+// Where a point seen at prev_px in the previous frame appears in the current frame if the camera only
+// rotated: px_cur = project(R_cprev_ccur^T * ray(prev_px)). R_cprev_ccur rotates current-camera vectors
+// into the previous camera frame. Points whose prediction fails (behind the camera, far outside the
+// image) keep their previous position.
+void predictWithRotation(const CameraModel& camera, const Mat3& R_cprev_ccur, const std::vector<cv::Point2f>& prev_px,
+                         std::vector<cv::Point2f>* predicted_px);
+
+}  // namespace mono_msckf

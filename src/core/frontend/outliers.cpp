@@ -1,0 +1,236 @@
+#include "mono_msckf/core/frontend/outliers.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/calib3d.hpp>
+
+namespace mono_msckf {
+
+const char* toString(RansacMethod m) {
+  switch (m) {
+    case RansacMethod::kNone: return "none";
+    case RansacMethod::kTwoPoint: return "two_point";
+    case RansacMethod::kEssential: return "essential";
+  }
+  return "unknown";
+}
+
+std::string RansacOptions::validate() const {
+  if (!(threshold_px > 0.0)) return "ransac.threshold_px: must be > 0";
+  if (!(confidence > 0.0 && confidence < 1.0)) return "ransac.confidence: must be in (0, 1)";
+  if (max_iterations < 1) return "ransac.max_iterations: must be >= 1";
+  if (!(static_displacement_px >= 0.0)) return "ransac.static_displacement_px: must be >= 0";
+  if (min_pairs < 5) return "ransac.min_pairs: must be >= 5";
+  return std::string();
+}
+
+void RansacOptions::print(std::ostream& os) const {
+  os << "ransac: " << toString(method) << ", threshold " << threshold_px << " px, confidence " << confidence
+     << ", max " << max_iterations << " iterations, static below " << static_displacement_px << " px, min "
+     << min_pairs << " pairs\n";
+}
+
+namespace {
+
+int adaptiveIterations(double inlier_ratio, int sample_size, double confidence, int max_iterations) {
+  const double w = std::pow(std::min(std::max(inlier_ratio, 1e-3), 1.0 - 1e-9), sample_size);
+  const double n = std::log(1.0 - confidence) / std::log(1.0 - w);
+  return std::min(max_iterations, std::max(1, static_cast<int>(std::ceil(n))));
+}
+
+// Residual (px) of the pure-rotation model with a small rotation correction delta:
+// x_prev ~ pi(a + delta x a), a = R x_cur with unit depth.
+double rotationResidual(const Vec3& a, const Eigen::Vector2d& b, const Vec3& delta, double f) {
+  const Vec3 p = a + delta.cross(a);
+  if (!(p.z() > 1e-9)) return 1e9;
+  return f * (b - p.head<2>() / p.z()).norm();
+}
+
+// Linearized least squares for delta from a set of pairs: pi(a + delta x a) - pi(a) ~ Jpi (-[a]x) delta.
+bool solveDelta(const std::vector<Vec3>& a, const std::vector<Eigen::Vector2d>& b, const std::vector<int>& idx,
+                Vec3* delta) {
+  Mat3 H = Mat3::Zero();
+  Vec3 g = Vec3::Zero();
+  for (int i : idx) {
+    const Vec3& ai = a[static_cast<std::size_t>(i)];
+    Eigen::Matrix<double, 2, 3> Jpi;
+    Jpi << 1.0, 0.0, -ai.x(), 0.0, 1.0, -ai.y();
+    const Eigen::Matrix<double, 2, 3> J = -Jpi * skew(ai);
+    const Eigen::Vector2d r = b[static_cast<std::size_t>(i)] - ai.head<2>();
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  }
+  if (std::abs(H.determinant()) < 1e-18) return false;
+  *delta = H.ldlt().solve(g);
+  return delta->allFinite();
+}
+
+// Pure rotation (+ small correction) RANSAC; returns the inlier count and the median residual.
+int rotationRansac(const std::vector<Vec3>& a, const std::vector<Eigen::Vector2d>& b, double f, double threshold_px,
+                   const RansacOptions& opt, std::mt19937* rng, std::vector<unsigned char>* inlier,
+                   double* median_residual, int* iterations) {
+  const int n = static_cast<int>(a.size());
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  Vec3 best_delta = Vec3::Zero();
+  int best = -1;
+  int needed = opt.max_iterations;
+  std::vector<int> idx(2);
+  auto count = [&](const Vec3& d) {
+    int c = 0;
+    for (int i = 0; i < n; ++i) c += rotationResidual(a[i], b[i], d, f) < threshold_px;
+    return c;
+  };
+  best = count(Vec3::Zero());  // the gyro alone is a hypothesis too
+  needed = adaptiveIterations(static_cast<double>(best) / n, 2, opt.confidence, opt.max_iterations);
+  int it = 0;
+  for (; it < needed; ++it) {
+    idx[0] = pick(*rng);
+    do idx[1] = pick(*rng); while (idx[1] == idx[0]);
+    Vec3 d;
+    if (!solveDelta(a, b, idx, &d)) continue;
+    const int c = count(d);
+    if (c > best) {
+      best = c;
+      best_delta = d;
+      needed = adaptiveIterations(static_cast<double>(best) / n, 2, opt.confidence, opt.max_iterations);
+    }
+  }
+  // Refit on the inliers, keep it if it is not worse.
+  std::vector<int> in;
+  for (int i = 0; i < n; ++i)
+    if (rotationResidual(a[i], b[i], best_delta, f) < threshold_px) in.push_back(i);
+  Vec3 refined;
+  if (in.size() >= 2 && solveDelta(a, b, in, &refined) && count(refined) >= best) best_delta = refined;
+  std::vector<double> res(static_cast<std::size_t>(n));
+  best = 0;
+  for (int i = 0; i < n; ++i) {
+    res[i] = rotationResidual(a[i], b[i], best_delta, f);
+    (*inlier)[i] = res[i] < threshold_px;
+    best += (*inlier)[i];
+  }
+  std::nth_element(res.begin(), res.begin() + n / 2, res.end());
+  *median_residual = res[static_cast<std::size_t>(n / 2)];
+  *iterations = it;
+  return best;
+}
+
+// Epipolar distance (px) of b (prev, unit depth) to the line of a (= R x_cur) for direction t.
+inline double epipolarResidual(const Vec3& t, const Vec3& a, const Vec3& b, double f) {
+  const Vec3 l = t.cross(a);
+  const double nl = std::hypot(l.x(), l.y());
+  if (nl < 1e-12) return 0.0;
+  return f * std::abs(b.dot(l)) / nl;
+}
+
+int twoPointRansac(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double f, const RansacOptions& opt,
+                   std::mt19937* rng, std::vector<unsigned char>* inlier, Vec3* t_best, int* iterations) {
+  const int n = static_cast<int>(a.size());
+  std::vector<Vec3> c(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) c[i] = a[i].cross(b[i]);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  auto count = [&](const Vec3& t) {
+    int k = 0;
+    for (int i = 0; i < n; ++i) k += epipolarResidual(t, a[i], b[i], f) < opt.threshold_px;
+    return k;
+  };
+  int best = -1;
+  Vec3 tb = Vec3::UnitZ();
+  int needed = opt.max_iterations;
+  int it = 0;
+  for (; it < needed; ++it) {
+    const int i = pick(*rng);
+    int j = pick(*rng);
+    while (j == i) j = pick(*rng);
+    Vec3 t = c[i].cross(c[j]);
+    const double nt = t.norm();
+    if (nt < 1e-15) continue;
+    t /= nt;
+    const int k = count(t);
+    if (k > best) {
+      best = k;
+      tb = t;
+      needed = adaptiveIterations(static_cast<double>(best) / n, 2, opt.confidence, opt.max_iterations);
+    }
+  }
+  // Least-squares refit: t is the eigenvector of sum c c^T (over inliers) with the smallest eigenvalue.
+  Mat3 S = Mat3::Zero();
+  for (int i = 0; i < n; ++i)
+    if (epipolarResidual(tb, a[i], b[i], f) < opt.threshold_px) {
+      const Vec3 ci = c[i].normalized();
+      if (ci.allFinite()) S += ci * ci.transpose();
+    }
+  Eigen::SelfAdjointEigenSolver<Mat3> es(S);
+  const Vec3 tr = es.eigenvectors().col(0);
+  if (tr.allFinite() && count(tr) >= best) tb = tr;
+  best = 0;
+  for (int i = 0; i < n; ++i) {
+    (*inlier)[i] = epipolarResidual(tb, a[i], b[i], f) < opt.threshold_px;
+    best += (*inlier)[i];
+  }
+  *t_best = tb;
+  *iterations = it;
+  return best;
+}
+
+}  // namespace
+
+RansacResult rejectOutliers(const std::vector<Eigen::Vector2d>& x_prev, const std::vector<Eigen::Vector2d>& x_cur,
+                            const Mat3& R_cprev_ccur, double focal_px, const RansacOptions& options,
+                            std::vector<unsigned char>* inlier) {
+  RansacResult result;
+  const std::size_t n = std::min(x_prev.size(), x_cur.size());
+  inlier->assign(n, 1);
+  if (options.method == RansacMethod::kNone || static_cast<int>(n) < options.min_pairs) {
+    result.inliers = static_cast<int>(n);
+    return result;
+  }
+  std::mt19937 rng(options.seed);
+
+  if (options.method == RansacMethod::kEssential) {
+    std::vector<cv::Point2d> p0(n), p1(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      p0[i] = cv::Point2d(x_prev[i].x(), x_prev[i].y());
+      p1[i] = cv::Point2d(x_cur[i].x(), x_cur[i].y());
+    }
+    cv::Mat mask;
+    cv::Mat E = cv::findEssentialMat(p0, p1, 1.0, cv::Point2d(0, 0), cv::RANSAC, options.confidence,
+                                     options.threshold_px / focal_px, mask);
+    result.inliers = 0;
+    if (E.empty() || mask.empty()) return result;  // keep everything: no model
+    for (std::size_t i = 0; i < n; ++i) {
+      (*inlier)[i] = mask.at<unsigned char>(static_cast<int>(i)) ? 1 : 0;
+      result.inliers += (*inlier)[i];
+    }
+    return result;
+  }
+
+  // Two-point: rotate the current bearings into the previous camera frame with the gyro rotation.
+  std::vector<Vec3> a(n), b(n);
+  std::vector<Eigen::Vector2d> b2(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 r = R_cprev_ccur * Vec3(x_cur[i].x(), x_cur[i].y(), 1.0);
+    a[i] = r.z() > 1e-9 ? Vec3(r / r.z()) : r;
+    b[i] = Vec3(x_prev[i].x(), x_prev[i].y(), 1.0);
+    b2[i] = x_prev[i];
+  }
+  // Pure-rotation check first: small parallax makes the translation direction unobservable.
+  std::vector<unsigned char> rot_inlier(n);
+  double median_residual = 0.0;
+  int it = 0;
+  const int rot_inliers = rotationRansac(a, b2, focal_px, options.threshold_px + options.static_displacement_px,
+                                         options, &rng, &rot_inlier, &median_residual, &it);
+  if (median_residual < options.static_displacement_px) {
+    *inlier = rot_inlier;
+    result.inliers = rot_inliers;
+    result.static_model = true;
+    result.iterations = it;
+    return result;
+  }
+  result.inliers = twoPointRansac(a, b, focal_px, options, &rng, inlier, &result.t_dir, &result.iterations);
+  return result;
+}
+
+}  // namespace mono_msckf

@@ -1,0 +1,117 @@
+#include "mono_msckf/core/frontend/tracker.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/video/tracking.hpp>
+
+namespace mono_msckf {
+
+std::string KltOptions::validate() const {
+  if (window_px < 5 || window_px % 2 == 0) return "klt.window_px: must be odd and >= 5";
+  if (pyramid_levels < 1 || pyramid_levels > 8) return "klt.pyramid_levels: must be in [1, 8]";
+  if (max_iterations < 1) return "klt.max_iterations: must be >= 1";
+  if (!(epsilon_px > 0.0)) return "klt.epsilon_px: must be > 0";
+  if (!(min_eig_threshold > 0.0)) return "klt.min_eig_threshold: must be > 0";
+  if (forward_backward && !(fb_threshold_px > 0.0)) return "klt.fb_threshold_px: must be > 0";
+  if (border_px < 0) return "klt.border_px: must be >= 0";
+  return std::string();
+}
+
+void KltOptions::print(std::ostream& os) const {
+  os << "klt: window " << window_px << " px, " << pyramid_levels << " levels, " << max_iterations
+     << " iterations, epsilon " << epsilon_px << " px, min_eig " << min_eig_threshold << ", forward-backward "
+     << (forward_backward ? "on" : "off") << " (" << fb_threshold_px << " px), border " << border_px << " px\n";
+}
+
+void KltTracker::buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const {
+  cv::buildOpticalFlowPyramid(gray, *pyramid, cv::Size(options_.window_px, options_.window_px),
+                              options_.pyramid_levels - 1, true);
+}
+
+void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
+                       const cv::Size& image_size, const std::vector<cv::Point2f>& prev_px,
+                       const std::vector<cv::Point2f>* predicted_px, std::vector<cv::Point2f>* cur_px,
+                       std::vector<unsigned char>* ok) const {
+  const std::size_t n = prev_px.size();
+  ok->assign(n, 0);
+  cur_px->clear();
+  if (n == 0) return;
+  const cv::Size win(options_.window_px, options_.window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                              options_.epsilon_px);
+  const int max_level = options_.pyramid_levels - 1;
+  int flags = 0;
+  if (predicted_px && predicted_px->size() == n) {
+    *cur_px = *predicted_px;
+    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+  } else {
+    *cur_px = prev_px;
+    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+  }
+  cv::calcOpticalFlowPyrLK(prev_pyramid, cur_pyramid, prev_px, *cur_px, status_, err_, win, max_level, crit, flags,
+                           options_.min_eig_threshold);
+
+  const float b = static_cast<float>(options_.border_px);
+  const float xmax = static_cast<float>(image_size.width - 1) - b;
+  const float ymax = static_cast<float>(image_size.height - 1) - b;
+  for (std::size_t i = 0; i < n; ++i) {
+    const cv::Point2f& p = (*cur_px)[i];
+    (*ok)[i] = status_[i] && std::isfinite(p.x) && std::isfinite(p.y) && p.x >= b && p.y >= b && p.x <= xmax &&
+               p.y <= ymax;
+  }
+  if (!options_.forward_backward) return;
+
+  // Backward pass only for the survivors, started at their previous position (the answer we expect).
+  std::vector<cv::Point2f> fwd;
+  std::vector<std::size_t> idx;
+  fwd.reserve(n);
+  idx.reserve(n);
+  back_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(*ok)[i]) continue;
+    fwd.push_back((*cur_px)[i]);
+    back_.push_back(prev_px[i]);
+    idx.push_back(i);
+  }
+  if (fwd.empty()) return;
+  cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, fwd, back_, status_back_, err_, win, max_level, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+  const double thr2 = options_.fb_threshold_px * options_.fb_threshold_px;
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    const std::size_t i = idx[k];
+    const double dx = back_[k].x - prev_px[i].x, dy = back_[k].y - prev_px[i].y;
+    if (!status_back_[k] || !(dx * dx + dy * dy <= thr2)) (*ok)[i] = 0;
+  }
+}
+
+void predictWithRotation(const CameraModel& camera, const Mat3& R_cprev_ccur, const std::vector<cv::Point2f>& prev_px,
+                         std::vector<cv::Point2f>* predicted_px) {
+  const Mat3 R_ccur_cprev = R_cprev_ccur.transpose();
+  predicted_px->resize(prev_px.size());
+  const double w = camera.width(), h = camera.height();
+  // Beyond the field of view the radtan polynomial folds back: a point far outside would "project"
+  // into the image. Predictions are trusted only up to 1.2x the widest normalized radius of the image.
+  double r2_max = 0.0;
+  for (const Eigen::Vector2d& corner : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w - 1, 0), Eigen::Vector2d(0, h - 1),
+                                        Eigen::Vector2d(w - 1, h - 1)}) {
+    Eigen::Vector2d uv;
+    if (camera.undistort(corner, &uv)) r2_max = std::max(r2_max, uv.squaredNorm());
+  }
+  r2_max *= 1.44;
+  for (std::size_t i = 0; i < prev_px.size(); ++i) {
+    (*predicted_px)[i] = prev_px[i];
+    Vec3 ray;
+    if (!camera.backProject(Eigen::Vector2d(prev_px[i].x, prev_px[i].y), &ray)) continue;
+    const Vec3 r_cur = R_ccur_cprev * ray;
+    if (!(r_cur.z() > 1e-6)) continue;
+    if ((r_cur.head<2>() / r_cur.z()).squaredNorm() > r2_max) continue;
+    Eigen::Vector2d px;
+    if (!camera.project(r_cur, &px)) continue;
+    // Far outside the image the distortion polynomial is meaningless; keep the old position.
+    if (px.x() < -0.5 * w || px.y() < -0.5 * h || px.x() > 1.5 * w || px.y() > 1.5 * h) continue;
+    (*predicted_px)[i] = cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
+  }
+}
+
+}  // namespace mono_msckf
