@@ -27,7 +27,8 @@ std::string OrbGateOptions::validate() const {
 }
 
 void OrbGateOptions::print(std::ostream& os) const {
-  os << "orb_gate: " << (enabled ? "on" : "off") << ", matched " << matched_peak << " +- " << matched_sigma
+  os << "orb_gate: " << (enabled ? "on" : "off") << ", orientation "
+     << (orientation == OrbOrientation::kIntensityCentroid ? "intensity_centroid" : "none") << ", matched " << matched_peak << " +- " << matched_sigma
      << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", blur sigma " << blur_sigma_px
      << " px\n";
 }
@@ -64,7 +65,7 @@ double normal(std::uint64_t* state) {
 
 }  // namespace
 
-OrbExtractor::OrbExtractor(double blur_sigma_px) : blur_sigma_(blur_sigma_px) {
+OrbExtractor::OrbExtractor(double blur_sigma_px, bool steer) : blur_sigma_(blur_sigma_px), steer_(steer) {
   const int R = kPatchRadius;
   // Test points within radius R - 1 so that rotated and rounded points stay inside the radius-R disc.
   const double rmax2 = (R - 1.0) * (R - 1.0);
@@ -75,7 +76,8 @@ OrbExtractor::OrbExtractor(double blur_sigma_px) : blur_sigma_(blur_sigma_px) {
     std::array<int, 4> p;
     bool inside = true;
     for (int k = 0; k < 2 && inside; ++k) {
-      const double x = std::round(normal(&state) * sigma), y = std::round(normal(&state) * sigma);
+      const double x = std::round(normal(&state) * sigma);
+      const double y = std::round(normal(&state) * sigma);
       inside = x * x + y * y <= rmax2;
       p[2 * k] = static_cast<int>(x);
       p[2 * k + 1] = static_cast<int>(y);
@@ -119,7 +121,7 @@ double OrbExtractor::orientation(const cv::Point2f& px) const {
 bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
   if (smoothed_.empty()) return false;
   if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
-  const double angle = orientation(px);
+  const double angle = steer_ ? orientation(px) : 0.0;
   const float c = static_cast<float>(std::cos(angle)), s = static_cast<float>(std::sin(angle));
   const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
   const unsigned char* center = smoothed_.ptr<unsigned char>(cy) + cx;

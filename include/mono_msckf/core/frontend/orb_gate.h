@@ -33,14 +33,27 @@ inline int hammingDistance(const OrbDescriptor& a, const OrbDescriptor& b) {
 enum class GateDecision { kInlier, kAmbiguousInlier, kOutlier };
 const char* toString(GateDecision d);
 
+// kIntensityCentroid steers the pattern by the ORB orientation of each patch; kNone keeps it upright.
+// Measured on real EuRoC frames (test_orb_gate): the centroid angle of Shi-Tomasi corners is noisy
+// enough to raise matched distances (mean 11.4 vs 7.6) and, because every patch is turned to the same
+// canonical direction, to correlate the bits of different corners (unmatched mean 99 vs 126); the
+// gate then keeps 90% instead of 97% of true pairs. Between two frames 50 ms apart the image barely
+// rotates (paper section 5, reason 2), so kNone is the default; kIntensityCentroid is the paper's
+// exact recipe and stays available.
+enum class OrbOrientation { kNone, kIntensityCentroid };
+
 struct OrbGateOptions {
   bool enabled = true;
+  OrbOrientation orientation = OrbOrientation::kNone;
   // Peaks and spreads of the Hamming-distance distributions (0..256) of matched and unmatched pairs.
-  // Paper (OpenCV ORB pattern, EuRoC): matched peak 18.5, unmatched peak 124.7, unmatched sigma 21.8.
-  double matched_peak = 18.5;
-  double matched_sigma = 12.0;
-  double unmatched_peak = 124.7;
-  double unmatched_sigma = 21.8;
+  // Paper (OpenCV's learned ORB pattern): matched peak 18.5, unmatched peak 124.7, unmatched sigma 21.8.
+  // Defaults: measured with this descriptor (kNone) on real EuRoC frames: matched pairs of known
+  // rotation warps (peak 6, std 6.6) and reversed-order pairs (peak 125, std 33); see
+  // scripts/orb_histograms.py to re-estimate them on other data.
+  double matched_peak = 6.0;
+  double matched_sigma = 6.6;
+  double unmatched_peak = 125.0;
+  double unmatched_sigma = 33.0;
   double blur_sigma_px = 2.0;     // Gaussian smoothing before the binary tests (7x7 kernel)
 
   std::string validate() const;
@@ -54,7 +67,7 @@ class OrbExtractor {
  public:
   static constexpr int kPatchRadius = 15;  // orientation disc and test-point disc radius, px
 
-  explicit OrbExtractor(double blur_sigma_px = 2.0);
+  explicit OrbExtractor(double blur_sigma_px = 2.0, bool steer = false);
 
   // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors.
   void prepare(const cv::Mat& gray);
@@ -68,6 +81,7 @@ class OrbExtractor {
 
  private:
   double blur_sigma_;
+  bool steer_;
   std::vector<std::array<int8_t, 4>> pattern_;
   std::vector<int> disc_half_width_;  // per row dy in [-R, R]: max |dx| inside the disc
   cv::Mat padded_;                    // raw image with a border, for the orientation

@@ -1,0 +1,142 @@
+// ORB-descriptor gate, as the paper's experiment (section 5): true pairs (known rotation warps of real
+// EuRoC frames, KLT tracks between adjacent real frames) against wrong pairs (a true list in reversed
+// order, random 5-30 px shifts). Prints the measured peaks and spreads next to the paper's.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+
+#include "mono_msckf/core/frontend/orb_gate.h"
+#include "support/frontend_orb_pairs.h"
+#include "support/frontend_test_data.h"
+
+using namespace mono_msckf;
+
+namespace {
+
+double keptShare(const std::vector<int>& d, const OrbGateOptions& o) {
+  std::size_t kept = 0;
+  for (int v : d) kept += classifyOrbDistance(v, o) != GateDecision::kOutlier;
+  return d.empty() ? 0.0 : static_cast<double>(kept) / d.size();
+}
+
+void printStats(const char* name, const test::DistanceStats& s) {
+  std::printf("[measured] %-28s n=%5zu  peak %6.1f  mean %6.1f  std %5.1f\n", name, s.n, s.mode, s.mean, s.stddev);
+}
+
+}  // namespace
+
+TEST(OrbGate, ClassifiesLikeThePaper) {
+  OrbGateOptions o;
+  o.matched_peak = 18.5;  // the paper's values
+  o.matched_sigma = 12.0;
+  o.unmatched_peak = 124.7;
+  o.unmatched_sigma = 21.8;
+  EXPECT_EQ(classifyOrbDistance(0, o), GateDecision::kInlier);
+  EXPECT_EQ(classifyOrbDistance(18, o), GateDecision::kInlier);
+  EXPECT_EQ(classifyOrbDistance(19, o), GateDecision::kAmbiguousInlier);
+  EXPECT_EQ(classifyOrbDistance(125, o), GateDecision::kOutlier);
+  EXPECT_EQ(classifyOrbDistance(256, o), GateDecision::kOutlier);
+  // The Mahalanobis boundary: (d - 18.5)/s_m = (124.7 - d)/21.8.
+  const double boundary = (o.matched_peak * o.unmatched_sigma + o.unmatched_peak * o.matched_sigma) /
+                          (o.matched_sigma + o.unmatched_sigma);
+  EXPECT_EQ(classifyOrbDistance(static_cast<int>(std::floor(boundary - 0.5)), o), GateDecision::kAmbiguousInlier);
+  EXPECT_EQ(classifyOrbDistance(static_cast<int>(std::ceil(boundary + 0.5)), o), GateDecision::kOutlier);
+  std::printf("[measured] gate boundary with the default spreads: %.1f\n", boundary);
+  EXPECT_EQ(o.validate(), "");
+  o.unmatched_peak = 10.0;
+  EXPECT_NE(o.validate(), "");
+}
+
+TEST(OrbExtractor, DeterministicPatternAndSameDescriptorForSamePatch) {
+  OrbExtractor a, b;
+  ASSERT_EQ(a.pattern().size(), 256u);
+  EXPECT_EQ(a.pattern(), b.pattern());
+  for (const auto& p : a.pattern()) {
+    EXPECT_LE(p[0] * p[0] + p[1] * p[1], 14 * 14);
+    EXPECT_LE(p[2] * p[2] + p[3] * p[3], 14 * 14);
+  }
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_EQ(frames.images.size(), 1u);
+  a.prepare(frames.images[0]);
+  // A shifted copy of the image: the descriptor of a shifted point is the same.
+  cv::Mat shifted;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 7, 0, 1, -4);
+  cv::warpAffine(frames.images[0], shifted, M, frames.images[0].size());
+  b.prepare(shifted);
+  int same = 0, total = 0;
+  for (int y = 60; y < 420; y += 40)
+    for (int x = 60; x < 690; x += 40) {
+      OrbDescriptor d0, d1;
+      ASSERT_TRUE(a.compute(cv::Point2f(x, y), &d0));
+      ASSERT_TRUE(b.compute(cv::Point2f(x + 7, y - 4), &d1));
+      same += hammingDistance(d0, d1) == 0;
+      ++total;
+    }
+  EXPECT_EQ(same, total);
+  OrbDescriptor d;
+  EXPECT_TRUE(a.compute(cv::Point2f(0, 0), &d));       // edge: padded
+  EXPECT_TRUE(a.compute(cv::Point2f(751, 479), &d));
+  EXPECT_FALSE(a.compute(cv::Point2f(-3, 10), &d));   // outside
+  EXPECT_FALSE(a.compute(cv::Point2f(10, 500), &d));
+}
+
+namespace {
+
+void runGateExperiment(bool steer) {
+  std::printf("---- orientation: %s\n", steer ? "intensity centroid (steered)" : "none (default)");
+  const test::OrbPairSets s = test::collectOrbPairs(20, 12, 2024, steer);
+  ASSERT_GT(s.warp_true.size(), 1000u);
+  ASSERT_GT(s.klt_true.size(), 1000u);
+  std::vector<int> all_true = s.warp_true;
+  all_true.insert(all_true.end(), s.klt_true.begin(), s.klt_true.end());
+  const test::DistanceStats st_warp = test::distanceStats(s.warp_true), st_klt = test::distanceStats(s.klt_true),
+                            st_true = test::distanceStats(all_true), st_rev = test::distanceStats(s.reversed),
+                            st_shift = test::distanceStats(s.shifted);
+  printStats("matched: rotation warps", st_warp);
+  printStats("matched: KLT real frames", st_klt);
+  printStats("matched: all", st_true);
+  printStats("unmatched: reversed order", st_rev);
+  printStats("unmatched: 5-30 px shifts", st_shift);
+  std::printf("[paper]    matched peak 18.5, unmatched peak 124.7, unmatched std 21.8\n");
+
+  OrbGateOptions o;  // defaults
+  const double keep_true = keptShare(all_true, o), keep_warp = keptShare(s.warp_true, o),
+               keep_klt = keptShare(s.klt_true, o);
+  const double rej_rev = 1.0 - keptShare(s.reversed, o), rej_shift = 1.0 - keptShare(s.shifted, o);
+  std::printf("[measured] gate (defaults): keeps %.1f%% of true pairs (warps %.1f%%, KLT %.1f%%), rejects %.1f%% "
+              "of reversed and %.1f%% of shifted pairs\n",
+              100 * keep_true, 100 * keep_warp, 100 * keep_klt, 100 * rej_rev, 100 * rej_shift);
+  {
+    OrbGateOptions m;
+    m.matched_peak = st_true.mode;
+    m.matched_sigma = st_true.stddev;
+    m.unmatched_peak = st_rev.mode;
+    m.unmatched_sigma = st_rev.stddev;
+    std::printf("[measured] gate with the spreads measured here (%.1f +- %.1f, %.1f +- %.1f): keeps %.1f%% of true, "
+                "rejects %.1f%% reversed, %.1f%% shifted\n",
+                m.matched_peak, m.matched_sigma, m.unmatched_peak, m.unmatched_sigma, 100 * keptShare(all_true, m),
+                100 * (1 - keptShare(s.reversed, m)), 100 * (1 - keptShare(s.shifted, m)));
+  }
+  // Rejection of the shifted pairs by shift length: the short shifts are the hard ones.
+  for (double lo = 5.0; lo < 30.0; lo += 5.0) {
+    std::vector<int> bin;
+    for (std::size_t i = 0; i < s.shifted.size(); ++i)
+      if (s.shift_px[i] >= lo && s.shift_px[i] < lo + 5.0) bin.push_back(s.shifted[i]);
+    std::printf("[measured]   shift %2.0f-%2.0f px: rejected %.1f%% (mean distance %.1f)\n", lo, lo + 5.0,
+                100.0 * (1.0 - keptShare(bin, o)), test::distanceStats(bin).mean);
+  }
+  if (steer) return;  // printed for comparison; the defaults are for the upright descriptor
+  EXPECT_GE(keep_true, 0.95);
+  EXPECT_GE(rej_rev, 0.95);
+  EXPECT_GE(rej_shift, 0.95);
+  // The distributions are separated as in the paper's Figure 3.
+  EXPECT_LT(st_true.mode, 30.0);
+  EXPECT_GT(st_rev.mean, 100.0);
+}
+
+}  // namespace
+
+TEST(OrbGate, KeepsTruePairsAndRejectsWrongOnes) { runGateExperiment(false); }
+TEST(OrbGate, SteeredDescriptorForComparison) { runGateExperiment(true); }
