@@ -125,6 +125,79 @@ inline double epipolarResidual(const Vec3& t, const Vec3& a, const Vec3& b, doub
   return f * std::abs(b.dot(l)) / nl;
 }
 
+// Epipolar distance with a small rotation correction delta applied to a.
+inline double correctedResidual(const Vec3& t, const Vec3& delta, const Vec3& a, const Vec3& b, double f) {
+  return epipolarResidual(t, a + delta.cross(a), b, f);
+}
+
+// Signed algebraic version of correctedResidual, for least squares.
+inline double signedResidual(const Vec3& t, const Vec3& delta, const Vec3& a, const Vec3& b, double f) {
+  const Vec3 ac = a + delta.cross(a);
+  const Vec3 l = t.cross(ac);
+  const double nl = std::hypot(l.x(), l.y());
+  if (nl < 1e-12) return 0.0;
+  return f * b.dot(l) / nl;
+}
+
+// Joint refinement of the translation direction and a small correction of the gyro rotation on the
+// inliers (Levenberg-Marquardt, numeric Jacobian, 6 parameters with t renormalized): a gyro off by a
+// few tenths of a degree (bias, time offset) otherwise pushes good pairs off their epipolar lines.
+void refineRotationAndTranslation(const std::vector<Vec3>& a, const std::vector<Vec3>& b,
+                                  const std::vector<int>& idx, double f, Vec3* t, Vec3* delta) {
+  if (idx.size() < 8) return;
+  const int m = static_cast<int>(idx.size());
+  Eigen::VectorXd e(m);
+  Eigen::MatrixXd J(m, 6);
+  auto cost = [&](const Vec3& tt, const Vec3& dd) {
+    double c = 0.0;
+    for (int k = 0; k < m; ++k) {
+      const double r = signedResidual(tt, dd, a[idx[k]], b[idx[k]], f);
+      c += r * r;
+    }
+    return c;
+  };
+  double lambda = 1e-3;
+  double c0 = cost(*t, *delta);
+  for (int it = 0; it < 6; ++it) {
+    for (int k = 0; k < m; ++k) {
+      const Vec3& ak = a[idx[k]];
+      const Vec3& bk = b[idx[k]];
+      e[k] = signedResidual(*t, *delta, ak, bk, f);
+      for (int j = 0; j < 6; ++j) {
+        Vec3 tt = *t, dd = *delta;
+        const double h = 1e-7;
+        if (j < 3) dd[j] += h; else tt[j - 3] += h;
+        J(k, j) = (signedResidual(tt, dd, ak, bk, f) - e[k]) / h;
+      }
+    }
+    Eigen::Matrix<double, 6, 6> H = J.transpose() * J;
+    const Eigen::Matrix<double, 6, 1> g = J.transpose() * e;
+    bool improved = false;
+    for (int tries = 0; tries < 5 && !improved; ++tries) {
+      Eigen::Matrix<double, 6, 6> A = H;
+      A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
+      const Eigen::Matrix<double, 6, 1> dx = -A.ldlt().solve(g);
+      if (!dx.allFinite()) return;
+      const Vec3 dn = *delta + dx.head<3>();
+      Vec3 tn = *t + dx.tail<3>();
+      if (tn.norm() < 1e-9) return;
+      tn.normalize();
+      const double c1 = cost(tn, dn);
+      if (c1 < c0) {
+        *delta = dn;
+        *t = tn;
+        lambda *= 0.3;
+        improved = c0 - c1 > 1e-9 * c0;
+        c0 = c1;
+        if (!improved) return;
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) return;
+  }
+}
+
 int twoPointRansac(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double f, const RansacOptions& opt,
                    std::mt19937* rng, std::vector<unsigned char>* inlier, Vec3* t_best, int* iterations) {
   const int n = static_cast<int>(a.size());
@@ -155,19 +228,19 @@ int twoPointRansac(const std::vector<Vec3>& a, const std::vector<Vec3>& b, doubl
       needed = adaptiveIterations(static_cast<double>(best) / n, 2, opt.confidence, opt.max_iterations);
     }
   }
-  // Least-squares refit: t is the eigenvector of sum c c^T (over inliers) with the smallest eigenvalue.
-  Mat3 S = Mat3::Zero();
-  for (int i = 0; i < n; ++i)
-    if (epipolarResidual(tb, a[i], b[i], f) < opt.threshold_px) {
-      const Vec3 ci = c[i].normalized();
-      if (ci.allFinite()) S += ci * ci.transpose();
-    }
-  Eigen::SelfAdjointEigenSolver<Mat3> es(S);
-  const Vec3 tr = es.eigenvectors().col(0);
-  if (tr.allFinite() && count(tr) >= best) tb = tr;
+  // Refit t and a small rotation correction on the inliers found with a looser threshold (a slightly
+  // wrong gyro rotation spreads good pairs around their lines), then classify with the refined model.
+  Vec3 delta = Vec3::Zero();
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> in;
+    const double loose = (pass == 0 ? 3.0 : 1.5) * opt.threshold_px;
+    for (int i = 0; i < n; ++i)
+      if (correctedResidual(tb, delta, a[i], b[i], f) < loose) in.push_back(i);
+    refineRotationAndTranslation(a, b, in, f, &tb, &delta);
+  }
   best = 0;
   for (int i = 0; i < n; ++i) {
-    (*inlier)[i] = epipolarResidual(tb, a[i], b[i], f) < opt.threshold_px;
+    (*inlier)[i] = correctedResidual(tb, delta, a[i], b[i], f) < opt.threshold_px;
     best += (*inlier)[i];
   }
   *t_best = tb;

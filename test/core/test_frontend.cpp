@@ -1,0 +1,272 @@
+// The whole front-end: the real EuRoC sequence with its real IMU, a rotating sequence made of
+// rotation warps of a real frame (true positions known) with a synthetic gyro, and bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+#include "mono_msckf/core/frontend/frontend.h"
+#include "support/frontend_test_data.h"
+
+using namespace mono_msckf;
+
+namespace {
+
+struct Fixture {
+  CameraCalibration calib = test::eurocCalibration();
+  CameraModel cam = calib.cameraModel();
+};
+
+// Feeds IMU samples up to time t.
+void feedImuUntil(Frontend* fe, const std::vector<ImuSample>& imu, std::size_t* next, double t) {
+  while (*next < imu.size() && imu[*next].t_s <= t + 1e-9) fe->addImu(imu[(*next)++]);
+}
+
+}  // namespace
+
+TEST(Frontend, TracksTheRealEurocSequence) {
+  Fixture f;
+  const test::EurocFrames frames = test::loadEurocFrames();
+  ASSERT_GE(frames.images.size(), 90u);
+  const std::vector<ImuSample> imu = test::loadEurocImu(frames.t_s.front() - 0.1, frames.t_s.back() + 0.1);
+  ASSERT_GT(imu.size(), 800u);
+  FrontendOptions opt;
+  ASSERT_EQ(opt.validate(), "");
+  Frontend fe(f.cam, f.calib.extrinsics, opt);
+  std::size_t next_imu = 0;
+  std::set<std::uint64_t> dead, alive;
+  std::map<std::uint64_t, int> length;
+  std::vector<double> survival;
+  int warnings = 0, ambiguous = 0, observations = 0;
+  double max_uv_err = 0.0;
+  std::size_t prev_count = 0;
+  for (std::size_t k = 0; k < frames.images.size(); ++k) {
+    feedImuUntil(&fe, imu, &next_imu, frames.t_s[k] + 0.01);  // the gyro slightly ahead, as in a live system
+    FeatureFrame out;
+    std::string warning;
+    ASSERT_TRUE(fe.process(frames.images[k], frames.t_s[k], &out, &warning));
+    if (!warning.empty()) {
+      ++warnings;
+      std::printf("warning at frame %zu: %s\n", k, warning.c_str());
+    }
+    EXPECT_DOUBLE_EQ(out.t_s, frames.t_s[k]);
+    if (k > 0 && prev_count > 0) survival.push_back(static_cast<double>(out.num_tracked) / prev_count);
+    std::set<std::uint64_t> now;
+    for (const auto& o : out.features) {
+      EXPECT_TRUE(now.insert(o.id).second) << "duplicate id " << o.id;
+      EXPECT_EQ(dead.count(o.id), 0u) << "id reused " << o.id;
+      const auto it = length.find(o.id);
+      EXPECT_EQ(o.track_length, it == length.end() ? 1 : it->second + 1);
+      EXPECT_EQ(o.gate == GateResult::kNew, o.track_length == 1);
+      length[o.id] = o.track_length;
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(f.cam.undistort(o.px.cast<double>(), &uv));
+      max_uv_err = std::max(max_uv_err, (uv - o.uv_norm).norm() * f.cam.fx());
+      ambiguous += o.gate == GateResult::kAmbiguousInlier;
+      ++observations;
+    }
+    for (std::uint64_t id : alive)
+      if (!now.count(id)) dead.insert(id);
+    alive = now;
+    prev_count = out.features.size();
+    EXPECT_GE(out.timings.total_ms, out.timings.track_ms);
+  }
+  double mean = 0.0, worst = 1.0;
+  for (double s : survival) {
+    mean += s;
+    worst = std::min(worst, s);
+  }
+  mean /= survival.size();
+  std::printf("[measured] real EuRoC V1_01 (95 frames, static scene, spinning rotors): track survival frame to frame "
+              "mean %.1f%%, worst %.1f%%; %zu ids in all; %d ambiguous-inlier observations of %d; %d warnings; "
+              "uv_norm vs undistort(px) max %.2g px\n",
+              100 * mean, 100 * worst, dead.size() + alive.size(), ambiguous, observations, warnings, max_uv_err);
+  EXPECT_GE(mean, 0.95);
+  EXPECT_GE(worst, 0.8);
+  EXPECT_EQ(warnings, 0);
+  EXPECT_LT(max_uv_err, 1e-3);
+}
+
+namespace {
+
+// Rotating sequence: frame k = base warped by R_0k = Exp(k * dphi_c). Returns survival and errors.
+struct SpinResult {
+  double survival = 0.0;
+  std::vector<double> errors_px;
+};
+
+SpinResult runSpin(bool use_gyro, double deg_per_frame, int nframes) {
+  Fixture f;
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  const cv::Mat& base = frames.images.at(0);
+  FrontendOptions opt;
+  opt.use_gyro_prediction = use_gyro;
+  Frontend fe(f.cam, f.calib.extrinsics, opt);
+  const Mat3 R_b_c = f.calib.extrinsics.q_b_c.toRotationMatrix();
+  const double dt = 0.05;
+  const Vec3 omega_c = Vec3(0.15, 1.0, 0.1).normalized() * (deg_per_frame * M_PI / 180.0) / dt;  // rad/s, camera frame
+  const Vec3 omega_b = R_b_c * omega_c;
+  const double t0 = 100.0;
+  for (int i = 0; i <= nframes * 10; ++i) {  // 200 Hz
+    ImuSample s;
+    s.t_s = t0 + i * 0.005;
+    s.gyro_rad_s = omega_b;
+    s.accel_m_s2 = Vec3(0, 0, 9.81);
+    fe.addImu(s);
+  }
+  std::map<std::uint64_t, std::pair<int, cv::Point2f>> first;  // id -> (frame, px)
+  SpinResult r;
+  double surv = 0.0;
+  int surv_n = 0;
+  std::size_t prev = 0;
+  for (int k = 0; k < nframes; ++k) {
+    const Mat3 R_0k = expSO3(omega_c * dt * k);
+    const cv::Mat img = k == 0 ? base : test::warpByRotation(base, f.cam, R_0k, 1.0, 1000 + k);
+    FeatureFrame out;
+    std::string warning;
+    EXPECT_TRUE(fe.process(img, t0 + k * dt, &out, &warning));
+    if (k > 0 && prev > 0) {
+      surv += static_cast<double>(out.num_tracked) / prev;
+      ++surv_n;
+    }
+    prev = out.features.size();
+    for (const auto& o : out.features) {
+      const cv::Point2f px(o.px.x(), o.px.y());
+      auto it = first.find(o.id);
+      if (it == first.end()) {
+        first[o.id] = {k, px};
+        continue;
+      }
+      // Truth: the first observation carried through the known rotations.
+      const Mat3 R_0j = expSO3(omega_c * dt * it->second.first);
+      cv::Point2f truth;
+      if (test::trueWarpedPosition(f.cam, R_0j.transpose() * R_0k, it->second.second, &truth))
+        r.errors_px.push_back(std::hypot(truth.x - px.x, truth.y - px.y));
+    }
+  }
+  r.survival = surv / std::max(1, surv_n);
+  return r;
+}
+
+}  // namespace
+
+TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
+  for (double deg : {2.0, 5.0}) {
+    const SpinResult g = runSpin(true, deg, 8);
+    const SpinResult n = runSpin(false, deg, 8);
+    std::printf("[measured] camera turning %.0f deg/frame: gyro-seeded survival %.1f%% (position error median %.3f px, "
+                "p95 %.3f px), unseeded survival %.1f%% (median %.3f, p95 %.3f px)\n",
+                deg, 100 * g.survival, test::percentile(g.errors_px, 0.5), test::percentile(g.errors_px, 0.95),
+                100 * n.survival, test::percentile(n.errors_px, 0.5), test::percentile(n.errors_px, 0.95));
+    // At 5 deg/frame features at the leading edge leave the view (about 40 px per frame).
+    EXPECT_GT(g.survival, deg < 3.0 ? 0.85 : 0.7);
+    EXPECT_LT(test::percentile(g.errors_px, 0.5), 0.2);
+    EXPECT_LT(test::percentile(g.errors_px, 0.95), 1.0);
+    if (deg >= 5.0) EXPECT_LT(n.survival, g.survival - 0.2);
+  }
+}
+
+TEST(Frontend, BadInputWarnsAndNeverCrashes) {
+  Fixture f;
+  const test::EurocFrames frames = test::loadEurocFrames(3);
+  ASSERT_EQ(frames.images.size(), 3u);
+  Frontend fe(f.cam, f.calib.extrinsics, FrontendOptions());
+  FeatureFrame out;
+  std::string w;
+  const double t = 10.0;
+
+  EXPECT_FALSE(fe.process(cv::Mat(), t, &out, &w));
+  EXPECT_NE(w.find("empty"), std::string::npos) << w;
+  EXPECT_FALSE(fe.process(cv::Mat(480, 752, CV_16UC1, cv::Scalar(1000)), t, &out, &w));
+  EXPECT_NE(w.find("type"), std::string::npos) << w;
+  EXPECT_FALSE(fe.process(cv::Mat(240, 376, CV_8UC1, cv::Scalar(100)), t, &out, &w));
+  EXPECT_NE(w.find("calibration"), std::string::npos) << w;
+  EXPECT_FALSE(fe.process(frames.images[0], NAN, &out, &w));
+  EXPECT_NE(w.find("finite"), std::string::npos) << w;
+
+  ASSERT_TRUE(fe.process(frames.images[0], t, &out, &w));
+  EXPECT_TRUE(w.empty()) << w;
+  ASSERT_GT(out.features.size(), 100u);
+  std::uint64_t max_id = 0;
+  for (const auto& o : out.features) max_id = std::max(max_id, o.id);
+
+  EXPECT_FALSE(fe.process(frames.images[1], t, &out, &w));  // same time
+  EXPECT_NE(w.find("not newer"), std::string::npos) << w;
+  EXPECT_FALSE(fe.process(frames.images[1], t - 1.0, &out, &w));  // older
+  EXPECT_NE(w.find("not newer"), std::string::npos) << w;
+
+  // Colour input is converted, tracking continues.
+  cv::Mat bgr;
+  cv::cvtColor(frames.images[1], bgr, cv::COLOR_GRAY2BGR);
+  ASSERT_TRUE(fe.process(bgr, t + 0.05, &out, &w));
+  EXPECT_NE(w.find("colour"), std::string::npos) << w;
+  EXPECT_GT(out.num_tracked, 100);
+
+  // Black, then saturated frames: no features, tracks reset, with a warning.
+  ASSERT_TRUE(fe.process(cv::Mat(480, 752, CV_8UC1, cv::Scalar(0)), t + 0.10, &out, &w));
+  EXPECT_NE(w.find("unusable"), std::string::npos) << w;
+  EXPECT_TRUE(out.features.empty());
+  ASSERT_TRUE(fe.process(cv::Mat(480, 752, CV_8UC1, cv::Scalar(255)), t + 0.15, &out, &w));
+  EXPECT_NE(w.find("unusable"), std::string::npos) << w;
+  EXPECT_TRUE(out.features.empty());
+  ASSERT_TRUE(fe.process(frames.images[2], t + 0.20, &out, &w));
+  ASSERT_FALSE(out.features.empty());
+  for (const auto& o : out.features) {
+    EXPECT_GT(o.id, max_id);  // fresh ids, never reused
+    EXPECT_EQ(o.track_length, 1);
+  }
+  for (const auto& o : out.features) max_id = std::max(max_id, o.id);
+
+  // A huge gyro rotation between two frames: tracks reset.
+  for (int i = 0; i <= 20; ++i) {
+    ImuSample s;
+    s.t_s = t + 0.20 + i * 0.005;
+    s.gyro_rad_s = Vec3(0.0, 0.0, 10.0);  // 10 rad/s for 50 ms: 29 deg
+    fe.addImu(s);
+  }
+  ImuSample bad;
+  bad.t_s = t + 0.3;
+  bad.gyro_rad_s = Vec3(NAN, 0, 0);
+  fe.addImu(bad);
+  EXPECT_EQ(fe.imuRejected(), 1u);
+  ASSERT_TRUE(fe.process(frames.images[0], t + 0.25, &out, &w));
+  EXPECT_NE(w.find("exceeds"), std::string::npos) << w;
+  EXPECT_EQ(out.num_tracked, 0);
+  for (const auto& o : out.features) EXPECT_GT(o.id, max_id);
+
+  // A long gap: tracks reset.
+  ASSERT_TRUE(fe.process(frames.images[1], t + 5.0, &out, &w));
+  EXPECT_NE(w.find("gap"), std::string::npos) << w;
+  EXPECT_EQ(out.num_tracked, 0);
+
+  // Debug image: BGR, same size, something drawn.
+  const cv::Mat dbg = drawFrontendDebug(frames.images[1], fe.debug());
+  ASSERT_EQ(dbg.type(), CV_8UC3);
+  EXPECT_EQ(dbg.size(), frames.images[1].size());
+  cv::Mat gray3;
+  cv::cvtColor(frames.images[1], gray3, cv::COLOR_GRAY2BGR);
+  EXPECT_GT(cv::norm(dbg, gray3, cv::NORM_L1), 0.0);
+  std::printf("[measured] bad-input sequence handled; last warning: %s\n", w.c_str());
+}
+
+TEST(Frontend, OptionsValidateNamesTheParameter) {
+  FrontendOptions o;
+  EXPECT_EQ(o.validate(), "");
+  o.klt.window_px = 4;
+  EXPECT_NE(o.validate().find("klt.window_px"), std::string::npos);
+  o = FrontendOptions();
+  o.detector.grid_rows = 0;
+  EXPECT_NE(o.validate().find("detector.grid_rows"), std::string::npos);
+  o = FrontendOptions();
+  o.max_rotation_rad = -1;
+  EXPECT_NE(o.validate().find("max_rotation_rad"), std::string::npos);
+  o = FrontendOptions();
+  o.orb_gate.matched_sigma = 0;
+  EXPECT_NE(o.validate().find("orb_gate.matched_sigma"), std::string::npos);
+  o = FrontendOptions();
+  o.print(std::cout);
+}
