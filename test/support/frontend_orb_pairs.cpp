@@ -53,7 +53,7 @@ OrbPairSets collectOrbPairs(int frame_pairs, int warps, unsigned seed, bool stee
   GridDetector det(dopt);
   KltOptions kopt;
   KltTracker klt(kopt);
-  OrbExtractor e0(2.0, steer), e1(2.0, steer);
+  OrbExtractor e0(5, steer), e1(5, steer);
 
   // Adjacent real frames.
   const int step = std::max(1, static_cast<int>(frames.images.size() - 1) / std::max(1, frame_pairs));

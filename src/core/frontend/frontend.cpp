@@ -74,7 +74,7 @@ Frontend::Frontend(const CameraModel& camera, const Extrinsics& camera_to_body, 
       options_(options),
       detector_(options.detector),
       tracker_(options.klt),
-      orb_(options.orb_gate.blur_sigma_px, options.orb_gate.orientation == OrbOrientation::kIntensityCentroid),
+      orb_(options.orb_gate.box_px, options.orb_gate.orientation == OrbOrientation::kIntensityCentroid),
       imu_(4000) {}
 
 void Frontend::addImu(const ImuSample& sample) {

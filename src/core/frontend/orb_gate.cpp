@@ -22,14 +22,14 @@ std::string OrbGateOptions::validate() const {
     return "orb_gate.unmatched_peak: must be in (matched_peak, 256]";
   if (!(matched_sigma > 0.0)) return "orb_gate.matched_sigma: must be > 0";
   if (!(unmatched_sigma > 0.0)) return "orb_gate.unmatched_sigma: must be > 0";
-  if (!(blur_sigma_px > 0.0 && blur_sigma_px <= 5.0)) return "orb_gate.blur_sigma_px: must be in (0, 5]";
+  if (box_px < 1 || box_px > 9 || box_px % 2 == 0) return "orb_gate.box_px: must be odd, in [1, 9]";
   return std::string();
 }
 
 void OrbGateOptions::print(std::ostream& os) const {
   os << "orb_gate: " << (enabled ? "on" : "off") << ", orientation "
      << (orientation == OrbOrientation::kIntensityCentroid ? "intensity_centroid" : "none") << ", matched " << matched_peak << " +- " << matched_sigma
-     << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", blur sigma " << blur_sigma_px
+     << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", box " << box_px
      << " px\n";
 }
 
@@ -65,7 +65,7 @@ double normal(std::uint64_t* state) {
 
 }  // namespace
 
-OrbExtractor::OrbExtractor(double blur_sigma_px, bool steer) : blur_sigma_(blur_sigma_px), steer_(steer) {
+OrbExtractor::OrbExtractor(int box_px, bool steer) : box_half_(box_px / 2), steer_(steer) {
   const int R = kPatchRadius;
   // Test points within radius R - 1 so that rotated and rounded points stay inside the radius-R disc.
   const double rmax2 = (R - 1.0) * (R - 1.0);
@@ -94,9 +94,9 @@ OrbExtractor::OrbExtractor(double blur_sigma_px, bool steer) : blur_sigma_(blur_
 void OrbExtractor::prepare(const cv::Mat& gray) {
   CV_Assert(gray.type() == CV_8UC1);
   size_ = gray.size();
-  pad_ = kPatchRadius + 2;
+  pad_ = kPatchRadius + box_half_ + 2;
   cv::copyMakeBorder(gray, padded_, pad_, pad_, pad_, pad_, cv::BORDER_REFLECT_101);
-  cv::GaussianBlur(padded_, smoothed_, cv::Size(7, 7), blur_sigma_, blur_sigma_, cv::BORDER_REFLECT_101);
+  cv::integral(padded_, integral_, CV_32S);
 }
 
 double OrbExtractor::orientation(const cv::Point2f& px) const {
@@ -119,19 +119,37 @@ double OrbExtractor::orientation(const cv::Point2f& px) const {
 }
 
 bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
-  if (smoothed_.empty()) return false;
+  if (integral_.empty()) return false;
   if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
-  const double angle = steer_ ? orientation(px) : 0.0;
-  const float c = static_cast<float>(std::cos(angle)), s = static_cast<float>(std::sin(angle));
+  float c = 1.0f, s = 0.0f;
+  if (steer_) {
+    const double angle = orientation(px);
+    c = static_cast<float>(std::cos(angle));
+    s = static_cast<float>(std::sin(angle));
+  }
   const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
-  const unsigned char* center = smoothed_.ptr<unsigned char>(cy) + cx;
-  const int step = static_cast<int>(smoothed_.step[0]);
+  // Box sum centred at (cx + x, cy + y): four reads of the integral image (which has one extra
+  // leading row and column).
+  const int step = static_cast<int>(integral_.step[0] / sizeof(int));
+  const int h = box_half_;
+  const int* base = integral_.ptr<int>(0);
+  const int o00 = (cy - h) * step + (cx - h), o01 = (cy - h) * step + (cx + h + 1);
+  const int o10 = (cy + h + 1) * step + (cx - h), o11 = (cy + h + 1) * step + (cx + h + 1);
+  auto box = [&](int x, int y) {
+    const int* q = base + y * step + x;
+    return q[o11] - q[o01] - q[o10] + q[o00];
+  };
   d->fill(0);
   for (int k = 0; k < 256; ++k) {
     const auto& p = pattern_[static_cast<std::size_t>(k)];
-    const int x1 = cvRound(c * p[0] - s * p[1]), y1 = cvRound(s * p[0] + c * p[1]);
-    const int x2 = cvRound(c * p[2] - s * p[3]), y2 = cvRound(s * p[2] + c * p[3]);
-    const bool bit = center[y1 * step + x1] < center[y2 * step + x2];
+    int x1 = p[0], y1 = p[1], x2 = p[2], y2 = p[3];
+    if (steer_) {
+      x1 = cvRound(c * p[0] - s * p[1]);
+      y1 = cvRound(s * p[0] + c * p[1]);
+      x2 = cvRound(c * p[2] - s * p[3]);
+      y2 = cvRound(s * p[2] + c * p[3]);
+    }
+    const bool bit = box(x1, y1) < box(x2, y2);
     (*d)[static_cast<std::size_t>(k >> 6)] |= static_cast<std::uint64_t>(bit) << (k & 63);
   }
   return true;

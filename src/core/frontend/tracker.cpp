@@ -62,7 +62,11 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
   }
   if (!options_.forward_backward) return;
 
-  // Backward pass only for the survivors, started at their previous position (the answer we expect).
+  // Backward pass for the survivors. It must not start at the answer it is meant to check (the
+  // previous position): a wrong forward match would then converge straight back and pass. It starts
+  // at the forward result moved back by the seed's motion, prev + (fwd - seed), i.e. at the forward
+  // result itself when unseeded, and at the inverse of the gyro prediction when seeded.
+  const std::vector<cv::Point2f>& seed = (predicted_px && predicted_px->size() == n) ? *predicted_px : prev_px;
   std::vector<cv::Point2f> fwd;
   std::vector<std::size_t> idx;
   fwd.reserve(n);
@@ -71,7 +75,7 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
   for (std::size_t i = 0; i < n; ++i) {
     if (!(*ok)[i]) continue;
     fwd.push_back((*cur_px)[i]);
-    back_.push_back(prev_px[i]);
+    back_.push_back(prev_px[i] + ((*cur_px)[i] - seed[i]));
     idx.push_back(i);
   }
   if (fwd.empty()) return;

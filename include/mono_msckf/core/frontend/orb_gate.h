@@ -1,8 +1,9 @@
 // ORB-descriptor gate for optical-flow tracks (paper section 5).
 //
-// Each tracked feature gets a 256-bit ORB-style descriptor in both frames: orientation from the
-// intensity centroid of a radius-15 disc (as in ORB), then 256 binary intensity comparisons of a
-// smoothed image at point pairs rotated by that orientation. The Hamming distance of the two
+// Each tracked feature gets a 256-bit ORB-style descriptor in both frames: 256 binary comparisons of
+// 5x5 box sums (ORB's sub-window tests, read from an integral image: cheaper than smoothing the
+// whole image) at point pairs inside a radius-15 disc, optionally rotated by the intensity-centroid
+// orientation of ORB (see OrbOrientation). The Hamming distance of the two
 // descriptors of one track is classified as the paper describes:
 //   d <= matched_peak                  -> inlier
 //   d >= unmatched_peak                -> outlier
@@ -35,9 +36,9 @@ const char* toString(GateDecision d);
 
 // kIntensityCentroid steers the pattern by the ORB orientation of each patch; kNone keeps it upright.
 // Measured on real EuRoC frames (test_orb_gate): the centroid angle of Shi-Tomasi corners is noisy
-// enough to raise matched distances (mean 11.4 vs 7.6) and, because every patch is turned to the same
-// canonical direction, to correlate the bits of different corners (unmatched mean 99 vs 126); the
-// gate then keeps 90% instead of 97% of true pairs. Between two frames 50 ms apart the image barely
+// enough to raise matched distances (mean 12.0 vs 7.8) and, because every patch is turned to the same
+// canonical direction, to correlate the bits of different corners (unmatched mean 101 vs 127); the
+// gate then keeps 90% instead of 98% of true pairs. Between two frames 50 ms apart the image barely
 // rotates (paper section 5, reason 2), so kNone is the default; kIntensityCentroid is the paper's
 // exact recipe and stays available.
 enum class OrbOrientation { kNone, kIntensityCentroid };
@@ -47,14 +48,15 @@ struct OrbGateOptions {
   OrbOrientation orientation = OrbOrientation::kNone;
   // Peaks and spreads of the Hamming-distance distributions (0..256) of matched and unmatched pairs.
   // Paper (OpenCV's learned ORB pattern): matched peak 18.5, unmatched peak 124.7, unmatched sigma 21.8.
-  // Defaults: measured with this descriptor (kNone) on real EuRoC frames: matched pairs of known
-  // rotation warps (peak 6, std 6.6) and reversed-order pairs (peak 125, std 33); see
-  // scripts/orb_histograms.py to re-estimate them on other data.
-  double matched_peak = 6.0;
-  double matched_sigma = 6.6;
-  double unmatched_peak = 125.0;
-  double unmatched_sigma = 33.0;
-  double blur_sigma_px = 2.0;     // Gaussian smoothing before the binary tests (7x7 kernel)
+  // Defaults: measured with this descriptor (upright, 5x5 boxes) on real EuRoC frames
+  // (test_orb_gate): matched pairs of known rotation warps, i.e. a moving camera (peak 8, std 6.8;
+  // the static real frames give a sharper peak at 2-3), and reversed-order pairs (peak 127, std 32).
+  // scripts/orb_histograms.py re-estimates them on other data.
+  double matched_peak = 8.0;
+  double matched_sigma = 6.8;
+  double unmatched_peak = 127.0;
+  double unmatched_sigma = 32.0;
+  int box_px = 5;                 // side of the box whose sums the binary tests compare (odd)
 
   std::string validate() const;
   void print(std::ostream& os) const;
@@ -67,9 +69,10 @@ class OrbExtractor {
  public:
   static constexpr int kPatchRadius = 15;  // orientation disc and test-point disc radius, px
 
-  explicit OrbExtractor(double blur_sigma_px = 2.0, bool steer = false);
+  explicit OrbExtractor(int box_px = 5, bool steer = false);
 
-  // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors.
+  // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors,
+  // and builds the integral image.
   void prepare(const cv::Mat& gray);
   // Descriptor at a sub-pixel point (rounded to the nearest pixel). False outside the image.
   bool compute(const cv::Point2f& px, OrbDescriptor* d) const;
@@ -80,12 +83,12 @@ class OrbExtractor {
   const std::vector<std::array<int8_t, 4>>& pattern() const { return pattern_; }
 
  private:
-  double blur_sigma_;
+  int box_half_;
   bool steer_;
   std::vector<std::array<int8_t, 4>> pattern_;
   std::vector<int> disc_half_width_;  // per row dy in [-R, R]: max |dx| inside the disc
   cv::Mat padded_;                    // raw image with a border, for the orientation
-  cv::Mat smoothed_;                  // blurred padded image, for the tests
+  cv::Mat integral_;                  // integral image of padded_ (CV_32S), for the box sums
   int pad_ = 0;
   cv::Size size_;
 };
