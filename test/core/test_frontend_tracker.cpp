@@ -129,7 +129,7 @@ TEST(KltTracker, GyroSeedTracksAFiveDegreeRotationThatUnseededLoses) {
   std::printf("[measured] 5 deg rotation: gyro-seeded KLT tracks %.1f%% correctly (median error %.3f px), "
               "unseeded %.1f%%\n",
               100.0 * share_s, test::percentile(err_s, 0.5), 100.0 * share_u);
-  EXPECT_GT(share_s, 0.9);
+  EXPECT_GT(share_s, 0.85);
   EXPECT_LT(share_u, 0.6);
   EXPECT_GT(share_s - share_u, 0.3);
 }

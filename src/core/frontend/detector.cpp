@@ -16,6 +16,7 @@ std::string DetectorOptions::validate() const {
   if (!(quality_level > 0.0 && quality_level < 1.0)) return "detector.quality_level: must be in (0, 1)";
   if (block_size_px < 3 || block_size_px % 2 == 0) return "detector.block_size_px: must be odd and >= 3";
   if (border_px < 0) return "detector.border_px: must be >= 0";
+  if (pyramid_level < 0 || pyramid_level > 1) return "detector.pyramid_level: must be 0 or 1";
   return std::string();
 }
 
@@ -23,7 +24,7 @@ void DetectorOptions::print(std::ostream& os) const {
   os << "detector: grid " << grid_rows << "x" << grid_cols << ", max_features " << max_features
      << " (<= " << maxPerCell() << "/cell), refill below " << min_features_per_cell << "/cell, min_distance "
      << min_distance_px << " px, quality " << quality_level << ", block " << block_size_px << " px, border "
-     << border_px << " px\n";
+     << border_px << " px, level " << pyramid_level << "\n";
 }
 
 int GridDetector::cellOf(const cv::Point2f& px, const cv::Size& size) const {
@@ -49,7 +50,7 @@ bool GridDetector::needsDetection(const std::vector<cv::Point2f>& live, const cv
 }
 
 void GridDetector::detect(const cv::Mat& gray, const std::vector<cv::Point2f>& live,
-                          std::vector<cv::Point2f>* added) {
+                          std::vector<cv::Point2f>* added, const cv::Mat* half_res) {
   CV_Assert(gray.type() == CV_8UC1);
   const cv::Size size = gray.size();
   const std::vector<int> count = countPerCell(live, size);
@@ -64,26 +65,75 @@ void GridDetector::detect(const cv::Mat& gray, const std::vector<cv::Point2f>& l
   for (const auto& p : live) cv::circle(mask_, cv::Point(cvRound(p.x), cvRound(p.y)), radius, cv::Scalar(0), -1);
 
   const int max_per_cell = options_.maxPerCell();
-  std::vector<cv::Point2f> corners;
-  for (int r = 0; r < options_.grid_rows; ++r) {
-    for (int c = 0; c < options_.grid_cols; ++c) {
-      const int have = count[static_cast<std::size_t>(r * options_.grid_cols + c)];
-      if (have >= options_.min_features_per_cell) continue;
-      const int want = max_per_cell - have;
+  const int scale = options_.pyramid_level == 1 ? 2 : 1;
+  const cv::Mat* level = &gray;
+  if (scale == 2) {
+    if (half_res && half_res->type() == CV_8UC1 && half_res->cols == (size.width + 1) / 2 &&
+        half_res->rows == (size.height + 1) / 2) {
+      level = half_res;
+    } else {
+      cv::pyrDown(gray, half_);
+      level = &half_;
+    }
+  }
+  // Emptiest cells first, so that the budget (max_features) goes where tracks are missing.
+  std::vector<int> order;
+  for (int i = 0; i < options_.grid_rows * options_.grid_cols; ++i)
+    if (count[static_cast<std::size_t>(i)] < options_.min_features_per_cell) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return count[a] < count[b]; });
+  int budget = options_.max_features - static_cast<int>(live.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    {
+      const int cell = order[k];
+      const int r = cell / options_.grid_cols, c = cell % options_.grid_cols;
+      const int have = count[static_cast<std::size_t>(cell)];
+      // A fair share of what is left, so that the last cells are not starved by the first ones;
+      // what a poorly textured cell does not use goes to the next ones.
+      const int cells_left = static_cast<int>(order.size() - k);
+      const int share = (budget + cells_left - 1) / cells_left;
+      const int want = std::min(max_per_cell - have, share);
       if (want <= 0) continue;
       const int x0 = c * size.width / options_.grid_cols, x1 = (c + 1) * size.width / options_.grid_cols;
       const int y0 = r * size.height / options_.grid_rows, y1 = (r + 1) * size.height / options_.grid_rows;
-      const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
-      // The quality threshold is relative to the cell's own best corner, so a dim cell still gets
-      // its share (a global threshold would leave weakly textured regions empty).
-      cv::goodFeaturesToTrack(gray(cell), corners, want, options_.quality_level, options_.min_distance_px,
-                              mask_(cell), options_.block_size_px, false);
-      for (auto& p : corners) {
-        p.x += static_cast<float>(x0);
-        p.y += static_cast<float>(y0);
-        added->push_back(p);
-        // Keeps corners of the next cells away from this one across the cell border.
-        cv::circle(mask_, cv::Point(cvRound(p.x), cvRound(p.y)), radius, cv::Scalar(0), -1);
+      // The cell at the detection level; the filters read the pixels around the ROI from the parent.
+      const int lx0 = x0 / scale, ly0 = y0 / scale;
+      const int lx1 = std::min(level->cols, (x1 + scale - 1) / scale), ly1 = std::min(level->rows, (y1 + scale - 1) / scale);
+      if (lx1 - lx0 < 3 || ly1 - ly0 < 3) continue;
+      cv::cornerMinEigenVal((*level)(cv::Rect(lx0, ly0, lx1 - lx0, ly1 - ly0)), eig_, options_.block_size_px, 3);
+      double max_response = 0.0;
+      cv::minMaxLoc(eig_, nullptr, &max_response);
+      if (!(max_response > 0.0)) continue;
+      // The quality threshold is relative to the cell's own best corner, so a dim cell still gets its
+      // share (a global threshold would leave weakly textured regions empty).
+      const float thr = static_cast<float>(options_.quality_level * max_response);
+      candidates_.clear();
+      for (int y = 1; y + 1 < eig_.rows; ++y) {
+        const float* up = eig_.ptr<float>(y - 1);
+        const float* row = eig_.ptr<float>(y);
+        const float* dn = eig_.ptr<float>(y + 1);
+        for (int x = 1; x + 1 < eig_.cols; ++x) {
+          const float v = row[x];
+          if (v < thr) continue;
+          // 3x3 local maximum (ties broken towards the first)
+          if (v < row[x - 1] || v <= row[x + 1] || v < up[x - 1] || v < up[x] || v < up[x + 1] || v <= dn[x - 1] ||
+              v <= dn[x] || v <= dn[x + 1])
+            continue;
+          const int fx = (lx0 + x) * scale, fy = (ly0 + y) * scale;
+          if (fx >= size.width || fy >= size.height || !mask_.at<unsigned char>(fy, fx)) continue;
+          candidates_.push_back({v, fx, fy});
+        }
+      }
+      std::sort(candidates_.begin(), candidates_.end(),
+                [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
+      int taken = 0;
+      for (const Candidate& cand : candidates_) {
+        if (taken >= want) break;
+        // The mask holds live tracks and the corners accepted so far (also of neighbouring cells).
+        if (!mask_.at<unsigned char>(cand.y, cand.x)) continue;
+        added->emplace_back(static_cast<float>(cand.x), static_cast<float>(cand.y));
+        cv::circle(mask_, cv::Point(cand.x, cand.y), radius, cv::Scalar(0), -1);
+        ++taken;
+        --budget;
       }
     }
   }

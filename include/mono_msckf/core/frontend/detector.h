@@ -15,12 +15,18 @@ namespace mono_msckf {
 struct DetectorOptions {
   int grid_rows = 4;
   int grid_cols = 5;
-  int max_features = 150;           // whole image; a cell holds at most ceil(max_features / cells)
+  int max_features = 150;           // whole image (live + new); a cell holds at most ceil(max_features / cells)
   int min_features_per_cell = 4;    // a cell with fewer live tracks than this is refilled
   double min_distance_px = 20.0;    // between any two features (new-new and new-live)
-  double quality_level = 0.01;      // corner response >= quality_level * best response of the cell
+  // Corner response >= quality_level * best response of the cell. Per-cell relative, so a small
+  // value: at 0.01 one strong corner (a lamp) empties its cell (measured: 91% of the EuRoC cells
+  // filled at 0.01, 100% at 0.001); flat windows are refused later by KLT's min-eigenvalue test.
+  double quality_level = 0.001;
   int block_size_px = 3;            // structure-tensor window
   int border_px = 8;                // no detection closer than this to the image edge
+  // 0: corner response at full resolution; 1: on the half-resolution image (4x fewer pixels, the
+  // corner positions are then on the even pixel grid; KLT tracks them just as well). See bench.
+  int pyramid_level = 1;
 
   int maxPerCell() const {
     const int cells = grid_rows * grid_cols;
@@ -41,14 +47,24 @@ class GridDetector {
   // True when some cell has fewer than min_features_per_cell live tracks.
   bool needsDetection(const std::vector<cv::Point2f>& live, const cv::Size& size) const;
 
-  // Appends new corners to *added (8-bit gray image), strongest first within each cell.
-  void detect(const cv::Mat& gray, const std::vector<cv::Point2f>& live, std::vector<cv::Point2f>* added);
+  // Appends new corners to *added (8-bit gray image), strongest first within each cell, emptiest
+  // cells first while the max_features budget lasts. half_res (optional, pyramid_level 1): the
+  // half-resolution image if the caller has one already (e.g. level 1 of the KLT pyramid).
+  void detect(const cv::Mat& gray, const std::vector<cv::Point2f>& live, std::vector<cv::Point2f>* added,
+              const cv::Mat* half_res = nullptr);
 
   const DetectorOptions& options() const { return options_; }
 
  private:
   DetectorOptions options_;
-  cv::Mat mask_;  // reused between frames: 255 where a new corner may go
+  cv::Mat mask_;  // reused between frames: 255 where a new corner may go (full resolution)
+  cv::Mat half_;  // half-resolution image
+  cv::Mat eig_;   // corner response of one cell
+  struct Candidate {
+    float response;
+    int x, y;  // full-resolution pixel
+  };
+  std::vector<Candidate> candidates_;
 };
 
 }  // namespace mono_msckf
