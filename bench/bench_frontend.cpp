@@ -5,7 +5,7 @@
 //  * moving: the same real frames, each warped by a camera rotation that turns 3 deg/frame about a
 //    slowly changing axis, with the matching synthetic gyro (features leave the view, the grid is
 //    refilled every frame: the expensive case).
-// Usage: bench_frontend [passes=3]
+// Usage: bench_frontend [passes=3] [opencv_threads=0 (OpenCV's default)]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +44,7 @@ void printRow(const char* seq, int n, const Series& s) {
 
 int main(int argc, char** argv) {
   const int passes = argc > 1 ? std::max(1, std::atoi(argv[1])) : 3;
+  if (argc > 2 && std::atoi(argv[2]) > 0) cv::setNumThreads(std::atoi(argv[2]));
   const test::EurocFrames frames = test::loadEurocFrames();
   if (frames.images.size() < 10) {
     std::fprintf(stderr, "cannot read the EuRoC frames under %s\n", test::eurocMavDir().c_str());
@@ -70,7 +71,8 @@ int main(int argc, char** argv) {
   }
   const Mat3 R_b_c = calib.extrinsics.q_b_c.toRotationMatrix();
 
-  std::printf("front-end per-frame timings, ms (median / p95), %d passes, 752x480\n\n", passes);
+  std::printf("front-end per-frame timings, ms (median / p95), %d passes, 752x480, OpenCV threads %d\n\n", passes,
+              cv::getNumThreads());
   std::printf("| seq    | max | feats | detect        | track (KLT)   | RANSAC        | ORB gate      | total         |\n");
   std::printf("|--------|-----|-------|---------------|---------------|---------------|---------------|---------------|\n");
   for (int nfeat : {150, 300}) {

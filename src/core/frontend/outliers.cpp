@@ -289,12 +289,23 @@ RansacResult rejectOutliers(const std::vector<Eigen::Vector2d>& x_prev, const st
     b[i] = Vec3(x_prev[i].x(), x_prev[i].y(), 1.0);
     b2[i] = x_prev[i];
   }
-  // Pure-rotation check first: small parallax makes the translation direction unobservable.
+  // Pure-rotation check first: small parallax makes the translation direction unobservable. Skipped
+  // when the gyro-compensated motion is clearly large (it would only burn iterations); capped at 50
+  // iterations otherwise (the model is tested for being nearly exact, not searched for).
+  std::vector<double> disp(n);
+  for (std::size_t i = 0; i < n; ++i) disp[i] = rotationResidual(a[i], b2[i], Vec3::Zero(), focal_px);
+  std::nth_element(disp.begin(), disp.begin() + n / 2, disp.end());
+  const double median_gyro_only = disp[n / 2];
   std::vector<unsigned char> rot_inlier(n);
-  double median_residual = 0.0;
+  double median_residual = 1e9;
   int it = 0;
-  const int rot_inliers = rotationRansac(a, b2, focal_px, options.threshold_px + options.static_displacement_px,
-                                         options, &rng, &rot_inlier, &median_residual, &it);
+  int rot_inliers = 0;
+  if (median_gyro_only < 10.0 + 10.0 * options.static_displacement_px) {
+    RansacOptions rot_opt = options;
+    rot_opt.max_iterations = std::min(options.max_iterations, 50);
+    rot_inliers = rotationRansac(a, b2, focal_px, options.threshold_px + options.static_displacement_px, rot_opt, &rng,
+                                 &rot_inlier, &median_residual, &it);
+  }
   if (median_residual < options.static_displacement_px) {
     *inlier = rot_inlier;
     result.inliers = rot_inliers;
