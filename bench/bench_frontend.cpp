@@ -8,6 +8,7 @@
 // Usage: bench_frontend [passes=3] [opencv_threads=0 (OpenCV's default)]
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -20,10 +21,19 @@ using namespace mono_msckf;
 
 namespace {
 
+// CPU time of the calling thread, ms: with OpenCV on one thread, the cost of a frame without the
+// time other processes on the machine took from it.
+double threadCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 struct Series {
-  std::vector<double> detect, track, ransac, orb, total;
+  std::vector<double> detect, track, ransac, orb, total, cpu;
   std::vector<double> features;
-  void add(const FeatureFrame& f) {
+  void add(const FeatureFrame& f, double cpu_ms) {
+    cpu.push_back(cpu_ms);
     detect.push_back(f.timings.detect_ms);
     track.push_back(f.timings.track_ms);
     ransac.push_back(f.timings.ransac_ms);
@@ -35,9 +45,10 @@ struct Series {
 
 void printRow(const char* seq, int n, const Series& s) {
   auto q = [](const std::vector<double>& v, double p) { return test::percentile(v, p); };
-  std::printf("| %-6s | %3d | %5.1f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f |\n",
+  std::printf("| %-6s | %3d | %5.1f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f |\n",
               seq, n, q(s.features, 0.5), q(s.detect, 0.5), q(s.detect, 0.95), q(s.track, 0.5), q(s.track, 0.95),
-              q(s.ransac, 0.5), q(s.ransac, 0.95), q(s.orb, 0.5), q(s.orb, 0.95), q(s.total, 0.5), q(s.total, 0.95));
+              q(s.ransac, 0.5), q(s.ransac, 0.95), q(s.orb, 0.5), q(s.orb, 0.95), q(s.total, 0.5), q(s.total, 0.95),
+              q(s.cpu, 0.5), q(s.cpu, 0.95));
 }
 
 }  // namespace
@@ -73,8 +84,8 @@ int main(int argc, char** argv) {
 
   std::printf("front-end per-frame timings, ms (median / p95), %d passes, 752x480, OpenCV threads %d\n\n", passes,
               cv::getNumThreads());
-  std::printf("| seq    | max | feats | detect        | track (KLT)   | RANSAC        | ORB gate      | total         |\n");
-  std::printf("|--------|-----|-------|---------------|---------------|---------------|---------------|---------------|\n");
+  std::printf("| seq    | max | feats | detect        | track (KLT)   | RANSAC        | ORB gate      | total (wall)  | total (CPU)   |\n");
+  std::printf("|--------|-----|-------|---------------|---------------|---------------|---------------|---------------|---------------|\n");
   for (int nfeat : {150, 300}) {
     FrontendOptions opt;
     opt.detector.max_features = nfeat;
@@ -86,7 +97,8 @@ int main(int argc, char** argv) {
         while (next < imu.size() && imu[next].t_s <= frames.t_s[k] + 0.01) fe.addImu(imu[next++]);
         FeatureFrame out;
         std::string w;
-        if (fe.process(frames.images[k], frames.t_s[k], &out, &w) && k > 0) real.add(out);
+        const double c0 = threadCpuMs();
+        if (fe.process(frames.images[k], frames.t_s[k], &out, &w) && k > 0) real.add(out, threadCpuMs() - c0);
       }
       Frontend fm(cam, calib.extrinsics, opt);
       const double t0 = 1000.0;
@@ -103,12 +115,14 @@ int main(int argc, char** argv) {
         }
         FeatureFrame out;
         std::string w;
-        if (fm.process(moving[static_cast<std::size_t>(k)], t0 + k * dt, &out, &w) && k > 0) mov.add(out);
+        const double c0 = threadCpuMs();
+        if (fm.process(moving[static_cast<std::size_t>(k)], t0 + k * dt, &out, &w) && k > 0) mov.add(out, threadCpuMs() - c0);
       }
     }
     printRow("real", nfeat, real);
     printRow("moving", nfeat, mov);
   }
-  std::printf("\ntargets: total <= 6 ms median at 150 features, ORB gate <= 0.5 ms\n");
+  std::printf("\ntargets: total <= 6 ms median at 150 features, ORB gate <= 0.5 ms. 'total (CPU)' is the CPU time of\n"
+              "the calling thread (equal to the work done when OpenCV runs on one thread, argument 2 = 1).\n");
   return 0;
 }

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "mono_msckf/core/frontend/detector.h"
 #include "mono_msckf/core/frontend/orb_gate.h"
 #include "support/frontend_orb_pairs.h"
 #include "support/frontend_test_data.h"
@@ -140,3 +141,55 @@ void runGateExperiment(bool steer) {
 
 TEST(OrbGate, KeepsTruePairsAndRejectsWrongOnes) { runGateExperiment(false); }
 TEST(OrbGate, SteeredDescriptorForComparison) { runGateExperiment(true); }
+
+TEST(OrbGate, GyroSteeringKeepsPairsUnderRoll) {
+  // True pairs under a camera roll (about the optical axis, slightly tilted): the descriptor of the
+  // warped frame upright (kNone), turned by its own centroid angle (kIntensityCentroid, both frames),
+  // or turned by the gyro roll (kGyro).
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_EQ(frames.images.size(), 1u);
+  const CameraModel cam = test::eurocCalibration().cameraModel();
+  DetectorOptions dopt;
+  dopt.max_features = 300;
+  GridDetector det(dopt);
+  std::vector<cv::Point2f> pts;
+  det.detect(frames.images[0], {}, &pts);
+  OrbExtractor up0(5, false), up1(5, false), st0(5, true), st1(5, true);
+  up0.prepare(frames.images[0]);
+  st0.prepare(frames.images[0]);
+  const OrbGateOptions o;
+  double kept_none_10 = 0, kept_gyro_10 = 0;
+  for (double deg : {3.0, 10.0, 20.0}) {
+    const Mat3 R = expSO3(Vec3(0.05, -0.03, 1.0).normalized() * deg * M_PI / 180.0);
+    cv::Mat valid;
+    const cv::Mat warped = test::warpByRotation(frames.images[0], cam, R, 1.0, 5, &valid);
+    up1.prepare(warped);
+    st1.prepare(warped);
+    const double roll = logSO3(R).z();
+    int n = 0, k_none = 0, k_cent = 0, k_gyro = 0;
+    for (const auto& p : pts) {
+      cv::Point2f q;
+      if (!test::trueWarpedPosition(cam, R, p, &q) || !valid.at<unsigned char>(cvRound(q.y), cvRound(q.x))) continue;
+      if (q.x < 20 || q.y < 20 || q.x > 731 || q.y > 459) continue;
+      OrbDescriptor a, b, c, d, e;
+      up0.compute(p, &a);
+      up1.compute(q, &b);
+      st0.compute(p, &c);
+      st1.compute(q, &d);
+      up1.computeAt(q, -roll, &e);
+      ++n;
+      k_none += classifyOrbDistance(hammingDistance(a, b), o) != GateDecision::kOutlier;
+      k_cent += classifyOrbDistance(hammingDistance(c, d), o) != GateDecision::kOutlier;
+      k_gyro += classifyOrbDistance(hammingDistance(a, e), o) != GateDecision::kOutlier;
+    }
+    ASSERT_GT(n, 100);
+    std::printf("[measured] roll %4.1f deg: true pairs kept, upright %.1f%%, intensity centroid %.1f%%, gyro-steered "
+                "%.1f%% (n=%d)\n", deg, 100.0 * k_none / n, 100.0 * k_cent / n, 100.0 * k_gyro / n, n);
+    if (deg == 10.0) {
+      kept_none_10 = static_cast<double>(k_none) / n;
+      kept_gyro_10 = static_cast<double>(k_gyro) / n;
+    }
+    EXPECT_GE(static_cast<double>(k_gyro) / n, 0.9) << deg;
+  }
+  EXPECT_GT(kept_gyro_10, kept_none_10);
+}

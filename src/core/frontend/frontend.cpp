@@ -267,6 +267,10 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
   out->timings.ransac_ms += sw.ms();
 
   sw = StopWatch();
+  // In-image roll from the previous to the current frame: the camera turning by +phi_z about its
+  // optical axis turns the image content by -phi_z.
+  const double roll_rad = have_rotation ? logSO3(R_cprev_ccur).z() : 0.0;
+  const bool gyro_steer = options_.orb_gate.orientation == OrbOrientation::kGyro;
   std::vector<Track> kept;
   kept.reserve(alive.size());
   double max_disp = -1.0;
@@ -284,7 +288,9 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
     GateResult gate = GateResult::kInlier;
     if (options_.orb_gate.enabled) {
       OrbDescriptor desc;
-      if (t.has_descriptor && orb_.compute(d.cur_px, &desc)) {
+      const double angle = t.orb_angle_rad - roll_rad;
+      const bool computed = gyro_steer ? orb_.computeAt(d.cur_px, angle, &desc) : orb_.compute(d.cur_px, &desc);
+      if (t.has_descriptor && computed) {
         d.orb_distance = hammingDistance(t.descriptor, desc);
         const GateDecision g = classifyOrbDistance(d.orb_distance, options_.orb_gate);
         if (g == GateDecision::kOutlier) {
@@ -294,8 +300,11 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
         }
         gate = g == GateDecision::kInlier ? GateResult::kInlier : GateResult::kAmbiguousInlier;
         t.descriptor = desc;  // the next frame compares against this one (adjacent pairs, as the paper)
+        t.orb_angle_rad = angle;
       } else {
-        t.has_descriptor = orb_.compute(d.cur_px, &t.descriptor);
+        t.has_descriptor = computed;
+        t.descriptor = desc;
+        t.orb_angle_rad = angle;
       }
     }
     d.status = gate == GateResult::kInlier ? DebugTrack::Status::kInlier : DebugTrack::Status::kAmbiguousInlier;

@@ -16,6 +16,15 @@ const char* toString(GateDecision d) {
   return "unknown";
 }
 
+const char* toString(OrbOrientation o) {
+  switch (o) {
+    case OrbOrientation::kNone: return "none";
+    case OrbOrientation::kIntensityCentroid: return "intensity_centroid";
+    case OrbOrientation::kGyro: return "gyro";
+  }
+  return "unknown";
+}
+
 std::string OrbGateOptions::validate() const {
   if (!(matched_peak >= 0.0 && matched_peak <= 256.0)) return "orb_gate.matched_peak: must be in [0, 256]";
   if (!(unmatched_peak > matched_peak && unmatched_peak <= 256.0))
@@ -28,7 +37,7 @@ std::string OrbGateOptions::validate() const {
 
 void OrbGateOptions::print(std::ostream& os) const {
   os << "orb_gate: " << (enabled ? "on" : "off") << ", orientation "
-     << (orientation == OrbOrientation::kIntensityCentroid ? "intensity_centroid" : "none") << ", matched " << matched_peak << " +- " << matched_sigma
+     << toString(orientation) << ", matched " << matched_peak << " +- " << matched_sigma
      << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", box " << box_px
      << " px\n";
 }
@@ -121,12 +130,14 @@ double OrbExtractor::orientation(const cv::Point2f& px) const {
 bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
   if (integral_.empty()) return false;
   if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
-  float c = 1.0f, s = 0.0f;
-  if (steer_) {
-    const double angle = orientation(px);
-    c = static_cast<float>(std::cos(angle));
-    s = static_cast<float>(std::sin(angle));
-  }
+  return computeAt(px, steer_ ? orientation(px) : 0.0, d);
+}
+
+bool OrbExtractor::computeAt(const cv::Point2f& px, double angle_rad, OrbDescriptor* d) const {
+  if (integral_.empty() || !std::isfinite(angle_rad)) return false;
+  if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
+  const bool rotate = angle_rad != 0.0;
+  const float c = static_cast<float>(std::cos(angle_rad)), s = static_cast<float>(std::sin(angle_rad));
   const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
   // Box sum centred at (cx + x, cy + y): four reads of the integral image (which has one extra
   // leading row and column).
@@ -143,7 +154,7 @@ bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
   for (int k = 0; k < 256; ++k) {
     const auto& p = pattern_[static_cast<std::size_t>(k)];
     int x1 = p[0], y1 = p[1], x2 = p[2], y2 = p[3];
-    if (steer_) {
+    if (rotate) {
       x1 = cvRound(c * p[0] - s * p[1]);
       y1 = cvRound(s * p[0] + c * p[1]);
       x2 = cvRound(c * p[2] - s * p[3]);

@@ -100,6 +100,7 @@ class Frontend {
     OrbDescriptor descriptor{};
     bool has_descriptor = false;
     GateResult gate = GateResult::kNew;
+    double orb_angle_rad = 0.0;  // pattern angle of `descriptor` (OrbOrientation::kGyro)
   };
 
   bool checkInput(const cv::Mat& image, double t_s, cv::Mat* gray, std::string* warning);

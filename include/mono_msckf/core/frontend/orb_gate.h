@@ -34,18 +34,23 @@ inline int hammingDistance(const OrbDescriptor& a, const OrbDescriptor& b) {
 enum class GateDecision { kInlier, kAmbiguousInlier, kOutlier };
 const char* toString(GateDecision d);
 
-// kIntensityCentroid steers the pattern by the ORB orientation of each patch; kNone keeps it upright.
+// How the comparison pattern is turned:
+//  kNone: upright in every frame.
+//  kIntensityCentroid: by the ORB orientation of each patch (the paper's recipe).
+//  kGyro: by the in-image roll integrated from the gyro since the track started (the z component of
+//         the inter-frame camera rotation), so the two descriptors of a pair see the patch in the same
+//         orientation without estimating it from the image.
 // Measured on real EuRoC frames (test_orb_gate): the centroid angle of Shi-Tomasi corners is noisy
 // enough to raise matched distances (mean 12.0 vs 7.8) and, because every patch is turned to the same
 // canonical direction, to correlate the bits of different corners (unmatched mean 101 vs 127); the
-// gate then keeps 90% instead of 98% of true pairs. Between two frames 50 ms apart the image barely
-// rotates (paper section 5, reason 2), so kNone is the default; kIntensityCentroid is the paper's
-// exact recipe and stays available.
-enum class OrbOrientation { kNone, kIntensityCentroid };
+// gate then keeps 90% instead of 98% of true pairs. kNone loses true pairs once the camera rolls
+// more than ~10 deg between frames; kGyro keeps them (see the roll test), hence the default.
+enum class OrbOrientation { kNone, kIntensityCentroid, kGyro };
+const char* toString(OrbOrientation o);
 
 struct OrbGateOptions {
   bool enabled = true;
-  OrbOrientation orientation = OrbOrientation::kNone;
+  OrbOrientation orientation = OrbOrientation::kGyro;
   // Peaks and spreads of the Hamming-distance distributions (0..256) of matched and unmatched pairs.
   // Paper (OpenCV's learned ORB pattern): matched peak 18.5, unmatched peak 124.7, unmatched sigma 21.8.
   // Defaults: measured with this descriptor (upright, 5x5 boxes) on real EuRoC frames
@@ -74,8 +79,11 @@ class OrbExtractor {
   // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors,
   // and builds the integral image.
   void prepare(const cv::Mat& gray);
-  // Descriptor at a sub-pixel point (rounded to the nearest pixel). False outside the image.
+  // Descriptor at a sub-pixel point (rounded to the nearest pixel), pattern turned by the patch's
+  // intensity-centroid orientation when `steer` was set, else upright. False outside the image.
   bool compute(const cv::Point2f& px, OrbDescriptor* d) const;
+  // Same with the pattern turned by a given angle (rad, from image x towards image y).
+  bool computeAt(const cv::Point2f& px, double angle_rad, OrbDescriptor* d) const;
   // Orientation (rad) of the intensity centroid at px (exposed for tests).
   double orientation(const cv::Point2f& px) const;
 
