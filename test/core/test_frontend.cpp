@@ -166,7 +166,9 @@ TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
     EXPECT_GT(g.survival, deg < 3.0 ? 0.85 : 0.7);
     EXPECT_LT(test::percentile(g.errors_px, 0.5), 0.2);
     EXPECT_LT(test::percentile(g.errors_px, 0.95), 1.0);
-    if (deg >= 5.0) EXPECT_LT(n.survival, g.survival - 0.2);
+    if (deg >= 5.0) {
+      EXPECT_LT(n.survival, g.survival - 0.2);
+    }
   }
 }
 
