@@ -97,6 +97,7 @@ namespace {
 struct SpinResult {
   double survival = 0.0;
   std::vector<double> errors_px;
+  int lost_klt = 0, ransac_rejected = 0, gate_rejected = 0;
 };
 
 SpinResult runSpin(bool use_gyro, double deg_per_frame, int nframes) {
@@ -134,6 +135,11 @@ SpinResult runSpin(bool use_gyro, double deg_per_frame, int nframes) {
       ++surv_n;
     }
     prev = out.features.size();
+    for (const auto& d : fe.debug().tracks) {
+      r.lost_klt += d.status == DebugTrack::Status::kLostKlt;
+      r.ransac_rejected += d.status == DebugTrack::Status::kRansacOutlier;
+      r.gate_rejected += d.status == DebugTrack::Status::kGateOutlier;
+    }
     for (const auto& o : out.features) {
       const cv::Point2f px(o.px.x(), o.px.y());
       auto it = first.find(o.id);
@@ -162,6 +168,8 @@ TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
                 "p95 %.3f px), unseeded survival %.1f%% (median %.3f, p95 %.3f px)\n",
                 deg, 100 * g.survival, test::percentile(g.errors_px, 0.5), test::percentile(g.errors_px, 0.95),
                 100 * n.survival, test::percentile(n.errors_px, 0.5), test::percentile(n.errors_px, 0.95));
+    std::printf("[measured]   rejections over 8 frames: seeded KLT-lost %d / RANSAC %d / ORB gate %d; unseeded %d / %d / "
+                "%d\n", g.lost_klt, g.ransac_rejected, g.gate_rejected, n.lost_klt, n.ransac_rejected, n.gate_rejected);
     // At 5 deg/frame features at the leading edge leave the view (about 40 px per frame).
     EXPECT_GT(g.survival, deg < 3.0 ? 0.85 : 0.7);
     EXPECT_LT(test::percentile(g.errors_px, 0.5), 0.2);
