@@ -280,3 +280,31 @@ TEST(Frontend, OptionsValidateNamesTheParameter) {
   o = FrontendOptions();
   o.print(std::cout);
 }
+
+TEST(Frontend, EqualizationOptionsTrackADarkSequence) {
+  // A dark (x0.25) copy of the real frames: CLAHE and histogram equalization both keep tracking.
+  Fixture f;
+  const test::EurocFrames frames = test::loadEurocFrames(10);
+  ASSERT_EQ(frames.images.size(), 10u);
+  for (auto eq : {FrontendOptions::Equalization::kNone, FrontendOptions::Equalization::kHistogram,
+                  FrontendOptions::Equalization::kClahe}) {
+    FrontendOptions opt;
+    opt.equalization = eq;
+    Frontend fe(f.cam, f.calib.extrinsics, opt);
+    int tracked = 0, total = 0;
+    for (std::size_t k = 0; k < frames.images.size(); ++k) {
+      cv::Mat dark;
+      frames.images[k].convertTo(dark, CV_8UC1, 0.25);
+      FeatureFrame out;
+      std::string w;
+      ASSERT_TRUE(fe.process(dark, frames.t_s[k], &out, &w)) << w;
+      if (k > 0) {
+        tracked += out.num_tracked;
+        total += static_cast<int>(out.features.size());
+      }
+    }
+    std::printf("[measured] dark sequence, equalization %d: %d of %d observations tracked\n", static_cast<int>(eq),
+                tracked, total);
+    EXPECT_GT(tracked, total * 9 / 10);
+  }
+}
