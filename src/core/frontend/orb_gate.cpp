@@ -1,0 +1,169 @@
+#include "mono_msckf/core/frontend/orb_gate.h"
+
+#include <cmath>
+#include <cstdint>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mono_msckf {
+
+const char* toString(GateDecision d) {
+  switch (d) {
+    case GateDecision::kInlier: return "inlier";
+    case GateDecision::kAmbiguousInlier: return "ambiguous_inlier";
+    case GateDecision::kOutlier: return "outlier";
+  }
+  return "unknown";
+}
+
+const char* toString(OrbOrientation o) {
+  switch (o) {
+    case OrbOrientation::kNone: return "none";
+    case OrbOrientation::kIntensityCentroid: return "intensity_centroid";
+    case OrbOrientation::kGyro: return "gyro";
+  }
+  return "unknown";
+}
+
+std::string OrbGateOptions::validate() const {
+  if (!(matched_peak >= 0.0 && matched_peak <= 256.0)) return "orb_gate.matched_peak: must be in [0, 256]";
+  if (!(unmatched_peak > matched_peak && unmatched_peak <= 256.0))
+    return "orb_gate.unmatched_peak: must be in (matched_peak, 256]";
+  if (!(matched_sigma > 0.0)) return "orb_gate.matched_sigma: must be > 0";
+  if (!(unmatched_sigma > 0.0)) return "orb_gate.unmatched_sigma: must be > 0";
+  if (box_px < 1 || box_px > 9 || box_px % 2 == 0) return "orb_gate.box_px: must be odd, in [1, 9]";
+  return std::string();
+}
+
+void OrbGateOptions::print(std::ostream& os) const {
+  os << "orb_gate: " << (enabled ? "on" : "off") << ", orientation "
+     << toString(orientation) << ", matched " << matched_peak << " +- " << matched_sigma
+     << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", box " << box_px
+     << " px\n";
+}
+
+GateDecision classifyOrbDistance(int distance, const OrbGateOptions& o) {
+  const double d = distance;
+  if (d <= o.matched_peak) return GateDecision::kInlier;
+  if (d >= o.unmatched_peak) return GateDecision::kOutlier;
+  const double m_matched = (d - o.matched_peak) / o.matched_sigma;
+  const double m_unmatched = (o.unmatched_peak - d) / o.unmatched_sigma;
+  return m_matched < m_unmatched ? GateDecision::kAmbiguousInlier : GateDecision::kOutlier;
+}
+
+namespace {
+
+// splitmix64: a fixed, portable generator (std::normal_distribution is implementation-defined, which
+// would make the pattern, and so every distance, differ between standard libraries).
+std::uint64_t splitmix64(std::uint64_t* state) {
+  std::uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+double uniform01(std::uint64_t* state) { return (splitmix64(state) >> 11) * (1.0 / 9007199254740992.0); }
+
+// Box-Muller normal sample.
+double normal(std::uint64_t* state) {
+  double u1 = uniform01(state);
+  while (u1 <= 1e-300) u1 = uniform01(state);
+  const double u2 = uniform01(state);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+}  // namespace
+
+OrbExtractor::OrbExtractor(int box_px, bool steer) : box_half_(box_px / 2), steer_(steer) {
+  const int R = kPatchRadius;
+  // Test points within radius R - 1 so that rotated and rounded points stay inside the radius-R disc.
+  const double rmax2 = (R - 1.0) * (R - 1.0);
+  const double sigma = (2 * R + 1) / 5.0;
+  std::uint64_t state = 0x6d6f6e6f5f6f7262ull;  // "mono_orb"
+  pattern_.reserve(256);
+  while (pattern_.size() < 256) {
+    std::array<int, 4> p;
+    bool inside = true;
+    for (int k = 0; k < 2 && inside; ++k) {
+      const double x = std::round(normal(&state) * sigma);
+      const double y = std::round(normal(&state) * sigma);
+      inside = x * x + y * y <= rmax2;
+      p[2 * k] = static_cast<int>(x);
+      p[2 * k + 1] = static_cast<int>(y);
+    }
+    if (!inside || (p[0] == p[2] && p[1] == p[3])) continue;
+    pattern_.push_back({static_cast<int8_t>(p[0]), static_cast<int8_t>(p[1]), static_cast<int8_t>(p[2]),
+                        static_cast<int8_t>(p[3])});
+  }
+  disc_half_width_.resize(2 * R + 1);
+  for (int dy = -R; dy <= R; ++dy)
+    disc_half_width_[dy + R] = static_cast<int>(std::floor(std::sqrt(R * R - dy * dy + 0.25)));
+}
+
+void OrbExtractor::prepare(const cv::Mat& gray) {
+  CV_Assert(gray.type() == CV_8UC1);
+  size_ = gray.size();
+  pad_ = kPatchRadius + box_half_ + 2;
+  cv::copyMakeBorder(gray, padded_, pad_, pad_, pad_, pad_, cv::BORDER_REFLECT_101);
+  cv::integral(padded_, integral_, CV_32S);
+}
+
+double OrbExtractor::orientation(const cv::Point2f& px) const {
+  const int R = kPatchRadius;
+  const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
+  long m10 = 0, m01 = 0;
+  for (int dy = -R; dy <= R; ++dy) {
+    const unsigned char* row = padded_.ptr<unsigned char>(cy + dy) + cx;
+    const int hw = disc_half_width_[dy + R];
+    long sum_row = 0, sum_x = 0;
+    for (int dx = -hw; dx <= hw; ++dx) {
+      const int v = row[dx];
+      sum_row += v;
+      sum_x += dx * v;
+    }
+    m10 += sum_x;
+    m01 += dy * sum_row;
+  }
+  return std::atan2(static_cast<double>(m01), static_cast<double>(m10));
+}
+
+bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
+  if (integral_.empty()) return false;
+  if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
+  return computeAt(px, steer_ ? orientation(px) : 0.0, d);
+}
+
+bool OrbExtractor::computeAt(const cv::Point2f& px, double angle_rad, OrbDescriptor* d) const {
+  if (integral_.empty() || !std::isfinite(angle_rad)) return false;
+  if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
+  const bool rotate = angle_rad != 0.0;
+  const float c = static_cast<float>(std::cos(angle_rad)), s = static_cast<float>(std::sin(angle_rad));
+  const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
+  // Box sum centred at (cx + x, cy + y): four reads of the integral image (which has one extra
+  // leading row and column).
+  const int step = static_cast<int>(integral_.step[0] / sizeof(int));
+  const int h = box_half_;
+  const int* base = integral_.ptr<int>(0);
+  const int o00 = (cy - h) * step + (cx - h), o01 = (cy - h) * step + (cx + h + 1);
+  const int o10 = (cy + h + 1) * step + (cx - h), o11 = (cy + h + 1) * step + (cx + h + 1);
+  auto box = [&](int x, int y) {
+    const int* q = base + y * step + x;
+    return q[o11] - q[o01] - q[o10] + q[o00];
+  };
+  d->fill(0);
+  for (int k = 0; k < 256; ++k) {
+    const auto& p = pattern_[static_cast<std::size_t>(k)];
+    int x1 = p[0], y1 = p[1], x2 = p[2], y2 = p[3];
+    if (rotate) {
+      x1 = cvRound(c * p[0] - s * p[1]);
+      y1 = cvRound(s * p[0] + c * p[1]);
+      x2 = cvRound(c * p[2] - s * p[3]);
+      y2 = cvRound(s * p[2] + c * p[3]);
+    }
+    const bool bit = box(x1, y1) < box(x2, y2);
+    (*d)[static_cast<std::size_t>(k >> 6)] |= static_cast<std::uint64_t>(bit) << (k & 63);
+  }
+  return true;
+}
+
+}  // namespace mono_msckf
