@@ -3,6 +3,7 @@
 // the offline runner code against; extend, do not break.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 namespace mono_msckf {
 
 struct EstimatorOptions;  // defined in core/estimator_options.h (validate(), print())
+struct FilterState;       // defined in core/filter/state.h
 
 // Camera-IMU extrinsics: q_b_c rotates camera-frame vectors into the body (IMU) frame,
 // p_c_in_b is the camera origin in the body frame (EuRoC's T_BS).
@@ -41,5 +43,49 @@ struct EstimatorOutput {
   int features_used = 0;                            // in this frame's update
   std::vector<Vec3> points_in_w;                    // points triangulated this frame
   BackendTimings timings;
+  // Extensions (issue 4): which frame this output belongs to, and whether it was processed now
+  // (false: queued waiting for its IMU, or dropped; see Estimator::addFeatures).
+  double frame_t_s = 0.0;
+  bool frame_processed = false;
+  int clones = 0;                                   // window size after this frame
+};
+
+// The back-end: static initialization, then MSCKF propagation / augmentation / update / pruning.
+//
+// Feeding order: IMU and frames may interleave in any order as long as each stream is
+// time-ordered. A frame whose IMU is not buffered yet (IMU arriving slightly after the image, as
+// with nodelets) is QUEUED (at most max_pending_frames, each for at most max_frame_imu_wait_s of
+// newer frames) and processed as soon as addImu() covers its timestamp; the output of such a frame
+// is then retrieved with popOutput(). The offline runner feeds all IMU up to the frame time first,
+// so every frame is processed inside addFeatures() and `out` holds its result.
+class Estimator {
+ public:
+  explicit Estimator(const EstimatorOptions& options);  // throws std::invalid_argument if !validate().empty()
+  ~Estimator();
+  Estimator(const Estimator&) = delete;
+  Estimator& operator=(const Estimator&) = delete;
+
+  bool addImu(const ImuSample& s, std::string* warning);           // false = dropped, warning says why
+  // false = frame dropped (warning says why). true = processed (out->frame_processed) or queued.
+  bool addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std::string* warning);
+  void reset();
+  bool initialized() const;
+  // Propagated to the newest IMU sample (for IMU-rate odometry), false before init.
+  bool latestImuState(ImuState* s) const;
+  const EstimatorOptions& options() const;
+
+  // Extensions.
+  // Initializes from a known IMU state and covariance (ground truth, tests, an external
+  // initializer) instead of the static initializer. The IMU buffer must reach state.t_s by the
+  // next frame. False (with the reason) if the input is not finite or P is not positive definite.
+  bool initialize(const ImuState& state, const Eigen::Matrix<double, 15, 15>& P_imu, std::string* warning);
+  // Outputs of queued frames processed later inside addImu(), oldest first.
+  bool popOutput(EstimatorOutput* out);
+  // Read-only view of the full filter state (clones, full covariance), for tests and tools.
+  const FilterState& filterState() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 }  // namespace mono_msckf

@@ -1,0 +1,84 @@
+// Every parameter of the back-end (filter + static initialization), with its unit.
+// Defaults suit EuRoC (ADIS16448 IMU at 200 Hz, 752x480 camera at 20 Hz, f ~ 460 px).
+#pragma once
+
+#include <cstddef>
+#include <ostream>
+#include <string>
+
+#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/imu/propagator.h"
+
+namespace mono_msckf {
+
+// Which clone leaves the window when it is full (see window.h for the measurement behind the default).
+enum class PruningPolicy { kOldest, kKeyframe };
+const char* toString(PruningPolicy p);
+
+struct EstimatorOptions {
+  // --- IMU model and propagation --------------------------------------------------------------
+  PropagatorOptions propagator;                 // gravity (m/s^2), noise densities, transition model
+  std::size_t imu_buffer_capacity = 4000;       // samples (20 s at 200 Hz), oldest dropped first
+  double max_abs_gyro_rad_s = 35.0;             // readings beyond are sensor faults
+  double max_abs_accel_m_s2 = 200.0;
+
+  // --- Camera-IMU extrinsics --------------------------------------------------------------------
+  Extrinsics extrinsics;                        // q_b_c, p_c_in_b (EuRoC T_BS semantics)
+  bool estimate_extrinsics = true;              // false: fixed, not in the error state
+  double extrinsic_rot_std_rad = 0.005;         // initial std of dtheta_bc (body-frame error)
+  double extrinsic_pos_std_m = 0.005;           // initial std of p_c_in_b
+
+  // --- Measurement model ------------------------------------------------------------------------
+  double focal_length_px = 460.0;               // converts pixel figures to normalized coordinates
+  double pixel_noise_std_px = 1.0;              // std of one image coordinate
+  double chi2_multiplier = 1.0;                 // gate: r' S^-1 r < multiplier * chi2_0.95(dof)
+
+  // --- Sliding window and track management (paper 6.3) -----------------------------------------
+  int max_clones = 20;                          // window size N (clones)
+  int max_track_length = 20;                    // frames; a track this long is used while tracked
+  int min_track_length = 3;                     // observations needed to use a feature
+  PruningPolicy pruning = PruningPolicy::kOldest;
+  double keyframe_min_translation_m = 0.05;     // kKeyframe: a clone closer than this and
+  double keyframe_min_rotation_rad = 0.035;     //   turned less than this is redundant
+  std::size_t max_map_features = 3000;          // tracks kept at most (bounded memory)
+  int max_features_per_update = 400;            // features used in one update at most
+
+  // --- Triangulation ----------------------------------------------------------------------------
+  double min_parallax_rad = 0.01;               // largest ray angle between two observations
+  double min_depth_m = 0.2;                     // in every observing camera
+  double max_depth_m = 60.0;
+  double max_reprojection_px = 3.0;             // rms reprojection error after refinement
+  int triangulation_max_iterations = 10;
+
+  // --- Static initialization (paper Algorithm 1) ------------------------------------------------
+  double still_max_displacement_px = 0.8;       // max feature motion between frames to call it still
+  int still_min_frames = 20;                    // consecutive still frames before initializing
+  int still_min_tracked_features = 20;          // fewer than this: cannot judge motion
+  double still_max_imu_gap_s = 0.05;            // a longer IMU gap in the still interval: wait
+  double still_max_accel_std_m_s2 = 2.0;        // beyond: the platform is not still (rotor vibration ~0.5)
+  double still_max_gyro_std_rad_s = 0.1;
+  double init_roll_pitch_std_rad = 0.02;        // initial covariance (std devs)
+  double init_yaw_std_rad = 1e-4;               // yaw is unobservable and arbitrary: near zero
+  double init_pos_std_m = 1e-4;
+  double init_vel_std_m_s = 0.05;
+  double init_bg_std_rad_s = 0.005;
+  double init_ba_std_m_s2 = 0.1;
+  double waiting_log_period_s = 2.0;            // throttle of the "waiting for still scene" message
+
+  // --- Frame queue (IMU arriving after the image) -----------------------------------------------
+  std::size_t max_pending_frames = 10;          // frames waiting for their IMU; oldest dropped beyond
+  double max_frame_imu_wait_s = 0.5;            // a frame waiting longer than this for IMU is dropped
+
+  // --- Health -----------------------------------------------------------------------------------
+  double max_speed_m_s = 30.0;
+  double max_gyro_bias_rad_s = 0.5;
+  double max_accel_bias_m_s2 = 3.0;
+
+  // Empty when valid, otherwise a message naming the offending parameter.
+  std::string validate() const;
+  void print(std::ostream& os) const;
+
+  double pixelToNormalized(double px) const { return px / focal_length_px; }
+};
+
+}  // namespace mono_msckf

@@ -1,0 +1,16 @@
+// Divergence checks run after every update: the caller (Estimator) reports kDiverged with the
+// message and the application decides to reset().
+#pragma once
+
+#include <string>
+
+#include "mono_msckf/core/estimator_options.h"
+#include "mono_msckf/core/filter/state.h"
+
+namespace mono_msckf {
+
+// kOk, or kDiverged with *message naming what failed: non-finite state or covariance, covariance
+// not positive definite (Cholesky), speed or a bias beyond its limit.
+Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message);
+
+}  // namespace mono_msckf

@@ -1,0 +1,39 @@
+// Camera measurement model of one feature in one clone and its Jacobians (paper 6.1).
+//
+// z = pi(p_in_c), pi([x y z]) = [x/z, y/z] (undistorted normalized coordinates), with
+//   p_in_b = R_w_b^T (p_f_in_w - p_b_in_w),   p_in_c = R_b_c^T (p_in_b - p_c_in_b).
+// Error conventions (filter/state.h): world-frame dtheta for the clone, body-frame dtheta_bc for
+// R_b_c, additive for positions. With R_true = (I + [dtheta x]) R_est:
+//   d p_in_c / d dtheta_clone = R_b_c^T R_w_b^T [(p_f - p_b) x]
+//   d p_in_c / d dp_clone     = -R_b_c^T R_w_b^T
+//   d p_in_c / d dtheta_bc    = R_b_c^T [(p_in_b - p_c_in_b) x]
+//   d p_in_c / d dp_c_in_b    = -R_b_c^T
+//   d p_in_c / d p_f          =  R_b_c^T R_w_b^T
+#pragma once
+
+#include <Eigen/Core>
+
+#include "mono_msckf/core/filter/state.h"
+
+namespace mono_msckf {
+
+using Mat23 = Eigen::Matrix<double, 2, 3>;
+using Mat26 = Eigen::Matrix<double, 2, 6>;
+
+struct ObservationJacobian {
+  Eigen::Vector2d residual;   // z - h(x)
+  Mat26 H_clone;              // wrt [dtheta, dp] of the clone
+  Mat26 H_extrinsic;          // wrt [dtheta_bc, dp_c_in_b]
+  Mat23 H_feature;            // wrt p_f_in_w
+  double depth_m = 0.0;       // z of the point in the camera
+};
+
+// Predicts the observation z of p_f_in_w in clone c; false if the point is not in front (depth
+// below 1e-6 m), in which case nothing is written.
+bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
+             ObservationJacobian* out);
+
+// h(x) only (no Jacobians): used by numerical-differentiation tests and reprojection checks.
+bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv);
+
+}  // namespace mono_msckf

@@ -1,0 +1,61 @@
+// Filter state (paper eq. 76) and the layout of its error-state covariance (eq. 77).
+//
+// Error-state order:  [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | clone_1 (dtheta dp) ... ]
+//                       0      3  6  9   12     15        18          15 (+6 if extrinsics estimated)
+//  * IMU and clone rotation errors are world-frame (left) errors: R_true = (I + [dtheta x]) R_est
+//    (math/quaternion.h).
+//  * Extrinsic rotation error is a BODY-frame (left) error of R_b_c: R_b_c_true = (I + [dtheta_bc x])
+//    R_b_c_est, i.e. q_b_c_true = dq(dtheta_bc) (x) q_b_c_est. p_c_in_b is additive.
+//  * A clone is the IMU (body) pose at an image timestamp; the camera pose follows from the
+//    extrinsics, so extrinsic errors enter every camera pose through the measurement Jacobian.
+//  * When extrinsics are fixed (not estimated) their 6 columns do not exist and clones start at 15.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/imu/imu_types.h"
+
+namespace mono_msckf {
+
+struct Clone {
+  std::uint64_t id = 0;     // frame index, strictly increasing along the window
+  double t_s = 0.0;         // image time
+  Quaternion q_w_b;
+  Vec3 p_b_in_w = Vec3::Zero();
+};
+
+struct FilterState {
+  ImuState imu;
+  Extrinsics extrinsics;
+  bool estimate_extrinsics = true;
+  std::vector<Clone> clones;   // oldest first
+  Eigen::MatrixXd P;           // error-state covariance, dim() x dim()
+
+  int extrinsicIndex() const { return kImuErrorDim; }            // valid only if estimate_extrinsics
+  int cloneStart() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }
+  int cloneIndex(int k) const { return cloneStart() + 6 * k; }   // dtheta of clone k, dp at +3
+  int dim() const { return cloneStart() + 6 * static_cast<int>(clones.size()); }
+  // Index of the clone with this id, or -1 (clones are sorted by id).
+  int findClone(std::uint64_t id) const;
+  bool consistent() const { return P.rows() == dim() && P.cols() == dim(); }
+};
+
+// Camera pose of a clone: R_w_c = R_w_b R_b_c, p_c_in_w = p_b_in_w + R_w_b p_c_in_b.
+struct CameraPose {
+  Mat3 R_w_c;
+  Vec3 p_c_in_w;
+};
+CameraPose cameraPose(const Clone& c, const Extrinsics& e);
+
+// Applies an error-state correction dx (size dim()) to the nominal state (Hamilton, world-frame
+// rotation error for IMU and clones, body-frame for the extrinsic rotation).
+void injectErrorState(const Eigen::VectorXd& dx, FilterState* s);
+
+// Removes clone k: its rows and columns leave the covariance.
+void removeClone(int k, FilterState* s);
+
+}  // namespace mono_msckf

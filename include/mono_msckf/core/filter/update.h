@@ -1,0 +1,69 @@
+// MSCKF measurement update (paper 6.1): per feature, stack the linearized reprojection residuals,
+// project them onto the left nullspace of the feature Jacobian (Householder), gate them with a
+// Mahalanobis chi-square test, stack the survivors, compress the stack with QR (dense Householder
+// or SuiteSparse SPQR) and run the EKF update with a symmetrized covariance.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mono_msckf/core/filter/chi2.h"
+#include "mono_msckf/core/filter/state.h"
+
+namespace mono_msckf {
+
+// Residual rows of one feature after the nullspace projection, over a compact set of 6-column
+// blocks of the error state (the extrinsics, if estimated, and the clones that saw the feature).
+struct ProjectedFeature {
+  std::vector<int> blocks;   // state index of each 6-column block
+  Eigen::MatrixXd H;         // rows x 6*blocks.size()
+  Eigen::VectorXd r;
+  double gamma = 0.0;        // Mahalanobis distance r' S^-1 r
+};
+
+// Builds the projected system of a feature at p_f_in_w seen in clones clone_idx (window indices)
+// at normalized coordinates uv. False if the point is behind a camera or too few rows remain.
+bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
+                           const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
+                           ProjectedFeature* out);
+
+// Mahalanobis test: gamma = r' (H P H' + sigma2 I)^-1 r < multiplier * chi2_0.95(rows).
+bool passesGate(const FilterState& s, double sigma2, double multiplier, const Chi2Table& chi2,
+                ProjectedFeature* f);
+
+enum class QrMethod { kAuto, kDense, kSparse };
+
+struct UpdateOptions {
+  double sigma2 = 1.0 / (460.0 * 460.0);   // variance of one normalized image coordinate
+  QrMethod qr = QrMethod::kAuto;
+  // kAuto: SPQR when the stacked matrix has more than this many rows AND is sparser than
+  // max_density_for_sparse; dense Householder otherwise (bench_backend picks the switch point).
+  int sparse_min_rows = 1000000;
+  double max_density_for_sparse = 0.3;
+};
+
+struct UpdateStats {
+  int rows_stacked = 0;
+  int rows_after_qr = 0;
+  bool used_sparse_qr = false;
+};
+
+// Stacks the features, compresses with QR when there are more rows than active columns, applies
+// the EKF update to P and injects the correction into the nominal state. False when nothing
+// was updated (no rows, or the innovation covariance was not positive definite).
+bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOptions& opt, FilterState* s,
+               UpdateStats* stats);
+
+// The compression step alone (exposed for tests and benchmarks): given stacked H (m x n) and r,
+// returns T (k x n) and r' (k) with k = min(m, n) such that T'T = H'H and T'r' = H'r.
+void compressDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::MatrixXd* T, Eigen::VectorXd* rc);
+void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::MatrixXd* T, Eigen::VectorXd* rc);
+
+// EKF update on the columns [c0, c0 + T.cols()) of the error state, noise sigma2 I.
+// Returns dx; P is updated and symmetrized. False if S is not positive definite.
+bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx);
+
+}  // namespace mono_msckf

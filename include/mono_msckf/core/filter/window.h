@@ -1,0 +1,72 @@
+// Feature tracks over the clone window, the refined triangulation mechanism of paper 6.3, and
+// window pruning.
+//
+// Refined mechanism:
+//  * a track that is lost (absent from the newest frame) is used with all its observations, then
+//    forgotten;
+//  * a track still tracked that reaches max_track_length is used WITHOUT its newest observation;
+//    if that succeeds the track restarts from the newest observation (so consecutive updates
+//    never share an observation: no information is counted twice);
+//  * if a still-tracked track fails triangulation it is kept and tried again at the next frame
+//    (slow motion: one more frame of parallax may be enough).
+//
+// Pruning (window full): kOldest removes the oldest clone; kKeyframe removes the second-newest
+// clone when it moved less than a threshold from the clone before it (hovering), the oldest
+// otherwise. Observations in a removed clone are dropped from their tracks. With
+// max_track_length <= max_clones, kOldest never drops an unused observation: any track still alive
+// in the oldest clone has already been used at its max length. test_filter_window measures both
+// policies on the feature-level simulation (the default follows that measurement).
+#pragma once
+
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mono_msckf/core/estimator_options.h"
+#include "mono_msckf/core/filter/state.h"
+#include "mono_msckf/core/frontend/feature_frame.h"
+
+namespace mono_msckf {
+
+struct FeatureTrack {
+  std::uint64_t id = 0;
+  std::vector<std::uint64_t> clone_ids;      // oldest first
+  std::vector<Eigen::Vector2d> uv;           // normalized undistorted coordinates
+  bool seen_in_newest = false;
+};
+
+// A track selected for an update, and how much of it to use.
+struct UpdateCandidate {
+  std::uint64_t id = 0;
+  bool lost = false;          // lost: use all and erase; else use all but the newest observation
+};
+
+class FeatureMap {
+ public:
+  explicit FeatureMap(std::size_t max_tracks = 3000) : max_tracks_(max_tracks) {}
+
+  // Appends the frame's observations under clone clone_id and marks which tracks were seen.
+  void addFrame(std::uint64_t clone_id, const FeatureFrame& frame);
+  // The refined mechanism above. Candidates are ordered longest track first.
+  void selectCandidates(int min_track_length, int max_track_length, std::vector<UpdateCandidate>* out) const;
+  // After an update attempt: lost tracks are erased; a still-tracked one that was used restarts
+  // from its newest observation; one that failed is kept (retried next frame).
+  void finish(const UpdateCandidate& c, bool used);
+  // Drops the observations of a removed clone; tracks left empty are erased.
+  void removeClone(std::uint64_t clone_id);
+
+  const FeatureTrack* find(std::uint64_t id) const;
+  std::size_t size() const { return tracks_.size(); }
+  void clear() { tracks_.clear(); }
+
+ private:
+  std::unordered_map<std::uint64_t, FeatureTrack> tracks_;
+  std::size_t max_tracks_;
+};
+
+// Index of the clone to remove when the window holds more than max_clones, or -1.
+int selectCloneToRemove(const FilterState& s, const EstimatorOptions& opt);
+
+}  // namespace mono_msckf

@@ -1,0 +1,381 @@
+#include "mono_msckf/core/estimator.h"
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+
+#include "mono_msckf/core/estimator_options.h"
+#include "mono_msckf/core/filter/augment.h"
+#include "mono_msckf/core/filter/health.h"
+#include "mono_msckf/core/filter/triangulate.h"
+#include "mono_msckf/core/filter/update.h"
+#include "mono_msckf/core/filter/window.h"
+#include "mono_msckf/core/init/static_init.h"
+
+namespace mono_msckf {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+void setWarning(std::string* w, const std::string& msg) {
+  if (w) *w = msg;
+}
+constexpr std::size_t kMaxOutputs = 50;
+}  // namespace
+
+struct Estimator::Impl {
+  explicit Impl(const EstimatorOptions& o)
+      : opt(o),
+        propagator(o.propagator),
+        imu(o.imu_buffer_capacity, o.max_abs_gyro_rad_s, o.max_abs_accel_m_s2),
+        init(o),
+        features(o.max_map_features),
+        chi2(0.95, 4 * o.max_clones + 8) {
+    tri.min_parallax_rad = o.min_parallax_rad;
+    tri.min_depth_m = o.min_depth_m;
+    tri.max_depth_m = o.max_depth_m;
+    tri.max_reprojection_rms = o.pixelToNormalized(o.max_reprojection_px);
+    tri.max_iterations = o.triangulation_max_iterations;
+    upd.sigma2 = std::pow(o.pixelToNormalized(o.pixel_noise_std_px), 2);
+    resetState();
+  }
+
+  void resetState() {
+    imu.clear();
+    init.reset();
+    features.clear();
+    pending.clear();
+    outputs.clear();
+    state = FilterState();
+    state.estimate_extrinsics = opt.estimate_extrinsics;
+    state.extrinsics = opt.extrinsics;
+    initialized = false;
+    diverged = false;
+    last_frame_t = -1e300;
+    next_clone_id = 0;
+    last_wait_log_t = -1e300;
+  }
+
+  // Full covariance from the IMU block and the extrinsic prior; no clones.
+  void startFilter(const ImuState& x, const Mat15& P_imu) {
+    state.imu = x;
+    state.clones.clear();
+    state.P = Eigen::MatrixXd::Zero(state.cloneStart(), state.cloneStart());
+    state.P.topLeftCorner<15, 15>() = P_imu;
+    if (state.estimate_extrinsics) {
+      state.P.block<3, 3>(15, 15) = Mat3::Identity() * opt.extrinsic_rot_std_rad * opt.extrinsic_rot_std_rad;
+      state.P.block<3, 3>(18, 18) = Mat3::Identity() * opt.extrinsic_pos_std_m * opt.extrinsic_pos_std_m;
+    }
+    features.clear();
+    initialized = true;
+    diverged = false;
+    fast = x;
+  }
+
+  void fillOutput(EstimatorOutput* out) const {
+    out->initialized = initialized;
+    out->state = state.imu;
+    out->extrinsics = state.extrinsics;
+    if (initialized && state.P.rows() >= 15) out->P_imu = state.P.topLeftCorner<15, 15>();
+    else out->P_imu.setZero();
+    out->clones = static_cast<int>(state.clones.size());
+  }
+
+  bool processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
+  bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
+  void updateWithTracks(EstimatorOutput* out);
+  void drainPending();
+
+  EstimatorOptions opt;
+  ImuPropagator propagator;
+  ImuBuffer imu;
+  StaticInitializer init;
+  FeatureMap features;
+  Chi2Table chi2;
+  TriangulationOptions tri;
+  UpdateOptions upd;
+  FilterState state;
+  ImuState fast;  // IMU-rate propagated state
+  bool initialized = false;
+  bool diverged = false;
+  double last_frame_t = -1e300;
+  std::uint64_t next_clone_id = 0;
+  double last_wait_log_t = -1e300;
+  std::deque<FeatureFrame> pending;
+  std::deque<EstimatorOutput> outputs;
+};
+
+bool Estimator::Impl::processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning) {
+  const StillStatus st = init.addFrame(f);
+  std::string why;
+  if (init.stillLongEnough()) {
+    StaticInitResult r;
+    if (init.initialize(imu, f.t_s, &r, &why)) {
+      startFilter(r.state, r.P);
+      augmentClone(next_clone_id, &state);
+      features.addFrame(next_clone_id, f);
+      ++next_clone_id;
+      out->just_initialized = true;
+      out->health = Health::kOk;
+      std::ostringstream os;
+      os << "initialized from " << r.imu_samples << " still IMU samples over " << (f.t_s - r.still_start_s)
+         << " s; gyro bias " << r.state.bg_rad_s.transpose() << " rad/s; accel std " << r.accel_std_m_s2.transpose()
+         << " m/s^2";
+      out->health_message = os.str();
+      fillOutput(out);
+      return true;
+    }
+    // IMU missing or not still: keep the still counter running only if IMU may still arrive.
+  } else {
+    why = std::string("scene: ") + toString(st) + ", still frames " + std::to_string(init.stillFrames()) + "/" +
+          std::to_string(opt.still_min_frames);
+  }
+  out->health = Health::kNotInitialized;
+  out->health_message = "waiting for a still scene (" + why + ")";
+  if (f.t_s - last_wait_log_t >= opt.waiting_log_period_s) {
+    last_wait_log_t = f.t_s;
+    setWarning(warning, out->health_message);
+  }
+  fillOutput(out);
+  return true;
+}
+
+void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
+  static thread_local std::vector<UpdateCandidate> cands;
+  static thread_local std::vector<ProjectedFeature> accepted;
+  static thread_local std::vector<CameraPose> cams;
+  static thread_local std::vector<Eigen::Vector2d> uv;
+  static thread_local std::vector<int> idx;
+  features.selectCandidates(opt.min_track_length, opt.max_track_length, &cands);
+  accepted.clear();
+  const auto t_tri = Clock::now();
+  double tri_ms = 0.0;
+  // Camera poses of every clone once per frame.
+  std::vector<CameraPose> clone_cams(state.clones.size());
+  for (std::size_t k = 0; k < state.clones.size(); ++k) clone_cams[k] = cameraPose(state.clones[k], state.extrinsics);
+  int used = 0;
+  ProjectedFeature pf;
+  for (const UpdateCandidate& c : cands) {
+    const FeatureTrack* t = features.find(c.id);
+    bool ok = false;
+    if (t != nullptr && used < opt.max_features_per_update) {
+      const std::size_t n_use = c.lost ? t->clone_ids.size() : t->clone_ids.size() - 1;
+      cams.clear();
+      uv.clear();
+      idx.clear();
+      for (std::size_t i = 0; i < n_use; ++i) {
+        const int k = state.findClone(t->clone_ids[i]);
+        if (k < 0) continue;
+        idx.push_back(k);
+        cams.push_back(clone_cams[k]);
+        uv.push_back(t->uv[i]);
+      }
+      if (static_cast<int>(idx.size()) >= opt.min_track_length) {
+        TriangulationOutput to;
+        const auto t0 = Clock::now();
+        const TriangulationResult tr = triangulate(cams, uv, tri, &to);
+        tri_ms += msSince(t0);
+        if (tr == TriangulationResult::kOk) {
+          ok = true;  // triangulated: the track is consumed whether or not it passes the gate
+          if (buildProjectedFeature(state, idx, uv, to.p_in_w, &pf) &&
+              passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf)) {
+            accepted.push_back(pf);
+            out->points_in_w.push_back(to.p_in_w);
+            ++used;
+          }
+        }
+      }
+    }
+    features.finish(c, ok);
+  }
+  const double build_ms = msSince(t_tri) - tri_ms;
+  out->timings.triangulate_ms = tri_ms;
+  const auto t_up = Clock::now();
+  UpdateStats stats;
+  if (!accepted.empty()) ekfUpdate(accepted, upd, &state, &stats);
+  out->timings.update_ms = msSince(t_up) + build_ms;  // Jacobians, nullspace, gate, QR, EKF
+  out->features_used = static_cast<int>(accepted.size());
+}
+
+bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning) {
+  *out = EstimatorOutput();
+  out->frame_t_s = f.t_s;
+  out->frame_processed = true;
+  if (!initialized) return processBeforeInit(f, out, warning);
+  if (diverged) {
+    out->health = Health::kDiverged;
+    out->health_message = "diverged: reset() required";
+    fillOutput(out);
+    return false;
+  }
+  const auto t_total = Clock::now();
+  auto t0 = Clock::now();
+  std::string why;
+  if (!propagateTo(propagator, imu, f.t_s, &state, &why)) {
+    // The state cannot move past an IMU gap: the filter has lost track of time.
+    diverged = true;
+    out->health = Health::kDiverged;
+    out->health_message = "propagation failed: " + why;
+    setWarning(warning, out->health_message);
+    fillOutput(out);
+    return false;
+  }
+  if (!why.empty()) setWarning(warning, why);
+  out->timings.propagate_ms = msSince(t0);
+
+  t0 = Clock::now();
+  augmentClone(next_clone_id, &state);
+  features.addFrame(next_clone_id, f);
+  ++next_clone_id;
+  out->timings.augment_ms = msSince(t0);
+
+  updateWithTracks(out);
+
+  t0 = Clock::now();
+  for (int k = selectCloneToRemove(state, opt); k >= 0; k = selectCloneToRemove(state, opt)) {
+    features.removeClone(state.clones[k].id);
+    removeClone(k, &state);
+  }
+  out->timings.prune_ms = msSince(t0);
+
+  std::string msg;
+  out->health = checkHealth(state, opt, &msg);
+  out->health_message = msg;
+  if (out->health == Health::kDiverged) {
+    diverged = true;
+    setWarning(warning, "filter diverged: " + msg);
+  }
+  imu.dropBefore(state.imu.t_s);
+  fast = state.imu;
+  // Bring the IMU-rate state up to the newest buffered sample.
+  if (!imu.empty() && imu.back().t_s > fast.t_s) {
+    std::vector<ImuSample> s;
+    if (imu.between(fast.t_s, imu.back().t_s, &s))
+      for (std::size_t k = 0; k + 1 < s.size(); ++k) propagator.propagate(s[k], s[k + 1], &fast, nullptr, nullptr);
+  }
+  out->timings.total_ms = msSince(t_total);
+  fillOutput(out);
+  return out->health != Health::kDiverged;
+}
+
+void Estimator::Impl::drainPending() {
+  while (!pending.empty() && !imu.empty() && imu.back().t_s >= pending.front().t_s) {
+    EstimatorOutput o;
+    std::string w;
+    processFrame(pending.front(), &o, &w);
+    pending.pop_front();
+    if (outputs.size() >= kMaxOutputs) outputs.pop_front();
+    outputs.push_back(o);
+  }
+}
+
+Estimator::Estimator(const EstimatorOptions& options) {
+  const std::string err = options.validate();
+  if (!err.empty()) throw std::invalid_argument("EstimatorOptions: " + err);
+  impl_ = std::make_unique<Impl>(options);
+}
+
+Estimator::~Estimator() = default;
+
+bool Estimator::addImu(const ImuSample& s, std::string* warning) {
+  Impl& m = *impl_;
+  const bool had = !m.imu.empty();
+  const ImuSample prev = had ? m.imu.back() : ImuSample();
+  const ImuPushResult r = m.imu.push(s);
+  if (r != ImuPushResult::kAccepted) {
+    setWarning(warning, toString(r));
+    return false;
+  }
+  if (m.initialized && !m.diverged && had && prev.t_s >= m.fast.t_s) {
+    m.propagator.propagate(prev, s, &m.fast, nullptr, nullptr);
+  }
+  if (!m.pending.empty()) m.drainPending();
+  return true;
+}
+
+bool Estimator::addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std::string* warning) {
+  Impl& m = *impl_;
+  EstimatorOutput local;
+  if (out == nullptr) out = &local;
+  *out = EstimatorOutput();
+  out->frame_t_s = frame.t_s;
+  m.fillOutput(out);
+  out->health = m.initialized ? (m.diverged ? Health::kDiverged : Health::kOk) : Health::kNotInitialized;
+  if (!std::isfinite(frame.t_s)) {
+    setWarning(warning, "frame with non-finite timestamp dropped");
+    return false;
+  }
+  if (!(frame.t_s > m.last_frame_t)) {
+    setWarning(warning, "frame timestamp not increasing (duplicate or out of order): frame dropped");
+    return false;
+  }
+  if (!m.imu.empty() && frame.t_s < m.imu.front().t_s && m.initialized) {
+    setWarning(warning, "frame older than the buffered IMU: frame dropped");
+    return false;
+  }
+  if (m.initialized && !(frame.t_s > m.state.imu.t_s)) {
+    setWarning(warning, "frame not newer than the filter state: frame dropped");
+    return false;
+  }
+  m.last_frame_t = frame.t_s;
+  // Frames wait for their IMU; ones that waited too long (measured on newer frames) go.
+  while (!m.pending.empty() &&
+         (m.pending.size() >= m.opt.max_pending_frames || frame.t_s - m.pending.front().t_s > m.opt.max_frame_imu_wait_s)) {
+    m.pending.pop_front();
+    setWarning(warning, "a frame waited too long for its IMU and was dropped");
+  }
+  if (m.imu.empty() || m.imu.back().t_s < frame.t_s || !m.pending.empty()) {
+    m.pending.push_back(frame);
+    out->frame_processed = false;
+    if (warning && warning->empty()) *warning = "frame queued until its IMU arrives";
+    return true;
+  }
+  return m.processFrame(frame, out, warning);
+}
+
+void Estimator::reset() { impl_->resetState(); }
+
+bool Estimator::initialized() const { return impl_->initialized; }
+
+bool Estimator::latestImuState(ImuState* s) const {
+  if (!impl_->initialized || impl_->diverged) return false;
+  *s = impl_->fast;
+  return true;
+}
+
+const EstimatorOptions& Estimator::options() const { return impl_->opt; }
+
+bool Estimator::initialize(const ImuState& x, const Eigen::Matrix<double, 15, 15>& P_imu, std::string* warning) {
+  if (!x.allFinite() || !P_imu.allFinite()) {
+    setWarning(warning, "initial state or covariance not finite");
+    return false;
+  }
+  const Mat15 Ps = 0.5 * (P_imu + P_imu.transpose());
+  if (Ps.llt().info() != Eigen::Success) {
+    setWarning(warning, "initial covariance not positive definite");
+    return false;
+  }
+  ImuState s = x;
+  s.q_w_b = s.q_w_b.normalized();
+  impl_->features.clear();
+  impl_->startFilter(s, Ps);
+  impl_->last_frame_t = std::max(impl_->last_frame_t, -1e300);
+  return true;
+}
+
+bool Estimator::popOutput(EstimatorOutput* out) {
+  if (impl_->outputs.empty()) return false;
+  *out = impl_->outputs.front();
+  impl_->outputs.pop_front();
+  return true;
+}
+
+const FilterState& Estimator::filterState() const { return impl_->state; }
+
+}  // namespace mono_msckf

@@ -1,0 +1,103 @@
+#include "mono_msckf/core/estimator_options.h"
+
+#include <cmath>
+
+namespace mono_msckf {
+
+const char* toString(PruningPolicy p) {
+  switch (p) {
+    case PruningPolicy::kOldest: return "oldest";
+    case PruningPolicy::kKeyframe: return "keyframe";
+  }
+  return "unknown";
+}
+
+namespace {
+bool pos(double v) { return std::isfinite(v) && v > 0.0; }
+}  // namespace
+
+std::string EstimatorOptions::validate() const {
+  const std::string prop = propagator.validate();
+  if (!prop.empty()) return "propagator: " + prop;
+  if (imu_buffer_capacity < 10) return "imu_buffer_capacity must be >= 10";
+  if (!pos(max_abs_gyro_rad_s)) return "max_abs_gyro_rad_s must be > 0";
+  if (!pos(max_abs_accel_m_s2)) return "max_abs_accel_m_s2 must be > 0";
+  if (!extrinsics.q_b_c.allFinite() || std::fabs(extrinsics.q_b_c.norm() - 1.0) > 1e-6)
+    return "extrinsics.q_b_c must be a finite unit quaternion";
+  if (!extrinsics.p_c_in_b.allFinite()) return "extrinsics.p_c_in_b must be finite";
+  if (!pos(extrinsic_rot_std_rad)) return "extrinsic_rot_std_rad must be > 0";
+  if (!pos(extrinsic_pos_std_m)) return "extrinsic_pos_std_m must be > 0";
+  if (!pos(focal_length_px)) return "focal_length_px must be > 0";
+  if (!pos(pixel_noise_std_px)) return "pixel_noise_std_px must be > 0";
+  if (!pos(chi2_multiplier)) return "chi2_multiplier must be > 0";
+  if (max_clones < 3) return "max_clones must be >= 3";
+  if (min_track_length < 3) return "min_track_length must be >= 3 (2 observations leave 1 row after the nullspace)";
+  if (max_track_length < min_track_length + 1) return "max_track_length must be > min_track_length";
+  if (max_track_length > max_clones) return "max_track_length must be <= max_clones (else tracks lose observations to pruning)";
+  if (!pos(keyframe_min_translation_m)) return "keyframe_min_translation_m must be > 0";
+  if (!pos(keyframe_min_rotation_rad)) return "keyframe_min_rotation_rad must be > 0";
+  if (max_map_features < 10) return "max_map_features must be >= 10";
+  if (max_features_per_update < 1) return "max_features_per_update must be >= 1";
+  if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
+  if (!pos(min_depth_m)) return "min_depth_m must be > 0";
+  if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
+  if (!pos(max_reprojection_px)) return "max_reprojection_px must be > 0";
+  if (triangulation_max_iterations < 1) return "triangulation_max_iterations must be >= 1";
+  if (!pos(still_max_displacement_px)) return "still_max_displacement_px must be > 0";
+  if (still_min_frames < 2) return "still_min_frames must be >= 2";
+  if (still_min_tracked_features < 1) return "still_min_tracked_features must be >= 1";
+  if (!pos(still_max_imu_gap_s)) return "still_max_imu_gap_s must be > 0";
+  if (!pos(still_max_accel_std_m_s2)) return "still_max_accel_std_m_s2 must be > 0";
+  if (!pos(still_max_gyro_std_rad_s)) return "still_max_gyro_std_rad_s must be > 0";
+  if (!pos(init_roll_pitch_std_rad)) return "init_roll_pitch_std_rad must be > 0";
+  if (!pos(init_yaw_std_rad)) return "init_yaw_std_rad must be > 0";
+  if (!pos(init_pos_std_m)) return "init_pos_std_m must be > 0";
+  if (!pos(init_vel_std_m_s)) return "init_vel_std_m_s must be > 0";
+  if (!pos(init_bg_std_rad_s)) return "init_bg_std_rad_s must be > 0";
+  if (!pos(init_ba_std_m_s2)) return "init_ba_std_m_s2 must be > 0";
+  if (!pos(waiting_log_period_s)) return "waiting_log_period_s must be > 0";
+  if (max_pending_frames < 1) return "max_pending_frames must be >= 1";
+  if (!pos(max_frame_imu_wait_s)) return "max_frame_imu_wait_s must be > 0";
+  if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
+  if (!pos(max_gyro_bias_rad_s)) return "max_gyro_bias_rad_s must be > 0";
+  if (!pos(max_accel_bias_m_s2)) return "max_accel_bias_m_s2 must be > 0";
+  return "";
+}
+
+void EstimatorOptions::print(std::ostream& os) const {
+  const ImuNoise& n = propagator.noise;
+  os << "EstimatorOptions:\n"
+     << "  gravity_in_w [m/s^2]: " << propagator.gravity_in_w.transpose() << "\n"
+     << "  gyro_noise_density: " << n.gyro_noise_density << "  accel_noise_density: " << n.accel_noise_density
+     << "  gyro_random_walk: " << n.gyro_random_walk << "  accel_random_walk: " << n.accel_random_walk << "\n"
+     << "  imu_buffer_capacity: " << imu_buffer_capacity << "  max_abs_gyro_rad_s: " << max_abs_gyro_rad_s
+     << "  max_abs_accel_m_s2: " << max_abs_accel_m_s2 << "\n"
+     << "  q_b_c (w x y z): " << extrinsics.q_b_c.w() << " " << extrinsics.q_b_c.vec().transpose()
+     << "  p_c_in_b [m]: " << extrinsics.p_c_in_b.transpose() << "\n"
+     << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
+     << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
+     << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px
+     << "  chi2_multiplier: " << chi2_multiplier << "\n"
+     << "  max_clones: " << max_clones << "  max_track_length: " << max_track_length
+     << "  min_track_length: " << min_track_length << "  pruning: " << toString(pruning) << "\n"
+     << "  keyframe_min_translation_m: " << keyframe_min_translation_m
+     << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
+     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update << "\n"
+     << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
+     << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
+     << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"
+     << "  still_max_displacement_px: " << still_max_displacement_px << "  still_min_frames: " << still_min_frames
+     << "  still_min_tracked_features: " << still_min_tracked_features
+     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "\n"
+     << "  still_max_accel_std_m_s2: " << still_max_accel_std_m_s2
+     << "  still_max_gyro_std_rad_s: " << still_max_gyro_std_rad_s << "\n"
+     << "  init std: roll_pitch_rad " << init_roll_pitch_std_rad << " yaw_rad " << init_yaw_std_rad << " pos_m "
+     << init_pos_std_m << " vel_m_s " << init_vel_std_m_s << " bg_rad_s " << init_bg_std_rad_s << " ba_m_s2 "
+     << init_ba_std_m_s2 << "\n"
+     << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
+     << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
+     << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s
+     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "\n";
+}
+
+}  // namespace mono_msckf

@@ -1,0 +1,67 @@
+#include "mono_msckf/core/filter/augment.h"
+
+#include <vector>
+
+namespace mono_msckf {
+
+void AccumulatedTransition::add(const Mat15& Phi_i, const Mat15& Q_i) {
+  Mat15 tmp;
+  tmp.noalias() = Phi_i * Phi;
+  Phi = tmp;
+  tmp.noalias() = Phi_i * Q * Phi_i.transpose();
+  Q = tmp + Q_i;
+}
+
+bool propagateTo(const ImuPropagator& propagator, const ImuBuffer& imu, double t_s, FilterState* s,
+                 std::string* why) {
+  const double t0 = s->imu.t_s;
+  if (t_s == t0) return true;
+  if (t_s < t0) {
+    if (why) *why = "propagation target is before the state time";
+    return false;
+  }
+  // Thread-local scratch: no allocation per frame after the first.
+  static thread_local std::vector<ImuSample> samples;
+  if (!imu.between(t0, t_s, &samples)) {
+    if (why) *why = "IMU buffer does not cover the interval to the image time";
+    return false;
+  }
+  ImuState x = s->imu;
+  AccumulatedTransition acc;
+  Mat15 Phi, Q;
+  for (std::size_t k = 0; k + 1 < samples.size(); ++k) {
+    if (!(samples[k + 1].t_s > samples[k].t_s)) continue;  // interpolated end on a stored sample
+    const StepStatus st = propagator.propagate(samples[k], samples[k + 1], &x, &Phi, &Q);
+    if (!propagated(st)) {
+      if (why) *why = toString(st);
+      return false;
+    }
+    if (st == StepStatus::kBridgedLongStep && why) *why = toString(st);
+    acc.add(Phi, Q);
+  }
+  x.t_s = t_s;
+  s->imu = x;
+  propagateCovariance(acc.Phi, acc.Q, &s->P);
+  return true;
+}
+
+void augmentClone(std::uint64_t id, FilterState* s) {
+  const int n = s->dim();
+  Clone c;
+  c.id = id;
+  c.t_s = s->imu.t_s;
+  c.q_w_b = s->imu.q_w_b;
+  c.p_b_in_w = s->imu.p_b_in_w;
+  s->P.conservativeResize(n + 6, n + 6);
+  // J P: rows dtheta (0..2) and dp (6..8) of the IMU block.
+  s->P.block(n, 0, 3, n) = s->P.block(kErrTheta, 0, 3, n);
+  s->P.block(n + 3, 0, 3, n) = s->P.block(kErrPos, 0, 3, n);
+  s->P.block(0, n, n, 6) = s->P.block(n, 0, 6, n).transpose();
+  s->P.block<3, 3>(n, n) = s->P.block<3, 3>(kErrTheta, kErrTheta);
+  s->P.block<3, 3>(n, n + 3) = s->P.block<3, 3>(kErrTheta, kErrPos);
+  s->P.block<3, 3>(n + 3, n) = s->P.block<3, 3>(kErrPos, kErrTheta);
+  s->P.block<3, 3>(n + 3, n + 3) = s->P.block<3, 3>(kErrPos, kErrPos);
+  s->clones.push_back(c);
+}
+
+}  // namespace mono_msckf

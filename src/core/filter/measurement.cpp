@@ -1,0 +1,42 @@
+#include "mono_msckf/core/filter/measurement.h"
+
+namespace mono_msckf {
+
+namespace {
+constexpr double kMinDepth = 1e-6;
+}
+
+bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv) {
+  const Vec3 p_in_b = c.q_w_b.conjugate().rotate(p_f_in_w - c.p_b_in_w);
+  const Vec3 p_in_c = e.q_b_c.conjugate().rotate(p_in_b - e.p_c_in_b);
+  if (!(p_in_c.z() > kMinDepth)) return false;
+  *uv = p_in_c.head<2>() / p_in_c.z();
+  return true;
+}
+
+bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
+             ObservationJacobian* out) {
+  const Mat3 R_b_w = c.q_w_b.toRotationMatrix().transpose();
+  const Mat3 R_c_b = e.q_b_c.toRotationMatrix().transpose();
+  const Vec3 d = p_f_in_w - c.p_b_in_w;
+  const Vec3 p_in_b = R_b_w * d;
+  const Vec3 p_in_c = R_c_b * (p_in_b - e.p_c_in_b);
+  if (!(p_in_c.z() > kMinDepth)) return false;
+  const double iz = 1.0 / p_in_c.z();
+  const double u = p_in_c.x() * iz, v = p_in_c.y() * iz;
+  Mat23 J_pi;
+  J_pi << iz, 0.0, -u * iz, 0.0, iz, -v * iz;
+  const Mat3 R_c_w = R_c_b * R_b_w;
+  const Mat23 J_w = J_pi * R_c_w;  // d z / d p_f
+  out->residual = z - Eigen::Vector2d(u, v);
+  out->H_feature = J_w;
+  out->H_clone.leftCols<3>() = J_w * skew(d);
+  out->H_clone.rightCols<3>() = -J_w;
+  const Mat23 J_b = J_pi * R_c_b;
+  out->H_extrinsic.leftCols<3>() = J_b * skew(p_in_b - e.p_c_in_b);
+  out->H_extrinsic.rightCols<3>() = -J_b;
+  out->depth_m = p_in_c.z();
+  return true;
+}
+
+}  // namespace mono_msckf

@@ -1,0 +1,165 @@
+#include "mono_msckf/core/filter/update.h"
+
+#include <algorithm>
+
+#include <Eigen/Dense>
+#include <Eigen/SPQRSupport>
+#include <Eigen/SparseCore>
+
+#include "mono_msckf/core/filter/measurement.h"
+
+namespace mono_msckf {
+
+bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
+                           const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
+                           ProjectedFeature* out) {
+  const int m = static_cast<int>(clone_idx.size());
+  const int rows = 2 * m;
+  if (rows <= 3) return false;
+  const int ext_blocks = s.estimate_extrinsics ? 1 : 0;
+  const int nb = ext_blocks + m;
+  out->blocks.clear();
+  if (ext_blocks) out->blocks.push_back(s.extrinsicIndex());
+  for (int k : clone_idx) out->blocks.push_back(s.cloneIndex(k));
+
+  // [H_x | H_f | r] together so one set of reflections projects all of it.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(rows, 6 * nb + 4);
+  const int cf = 6 * nb;
+  ObservationJacobian J;
+  for (int i = 0; i < m; ++i) {
+    if (!observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)) return false;
+    A.block<2, 6>(2 * i, 6 * (ext_blocks + i)) = J.H_clone;
+    if (ext_blocks) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
+    A.block<2, 3>(2 * i, cf) = J.H_feature;
+    A.block<2, 1>(2 * i, cf + 3) = J.residual;
+  }
+  // Left nullspace of H_f: Householder QR of H_f, Q' applied to everything; rows 3.. of Q' span
+  // the left nullspace (Q' H_f = [R; 0]).
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(A.block(0, cf, rows, 3));
+  Eigen::MatrixXd B(rows, cf + 1);
+  B << A.leftCols(cf), A.col(cf + 3);
+  B.applyOnTheLeft(qr.householderQ().transpose());
+  out->H = B.block(3, 0, rows - 3, cf);
+  out->r = B.block(3, cf, rows - 3, 1);
+  return true;
+}
+
+bool passesGate(const FilterState& s, double sigma2, double multiplier, const Chi2Table& chi2,
+                ProjectedFeature* f) {
+  const int nb = static_cast<int>(f->blocks.size());
+  Eigen::MatrixXd Psub(6 * nb, 6 * nb);
+  for (int a = 0; a < nb; ++a)
+    for (int b = 0; b < nb; ++b) Psub.block<6, 6>(6 * a, 6 * b) = s.P.block<6, 6>(f->blocks[a], f->blocks[b]);
+  Eigen::MatrixXd S = f->H * Psub.selfadjointView<Eigen::Lower>() * f->H.transpose();
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return false;
+  f->gamma = f->r.dot(llt.solve(f->r));
+  const int dof = static_cast<int>(f->r.size());
+  return f->gamma < multiplier * chi2(dof);
+}
+
+void compressDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::MatrixXd* T, Eigen::VectorXd* rc) {
+  const int m = static_cast<int>(H.rows()), n = static_cast<int>(H.cols());
+  const int k = std::min(m, n);
+  Eigen::MatrixXd A(m, n + 1);
+  A << H, r;
+  // In-place Householder: reflectors are applied to the r column too, so Q'r falls out.
+  Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(A);
+  *T = A.topLeftCorner(k, n).triangularView<Eigen::Upper>();
+  // The last column of the factored A is not Q'r (HouseholderQR factors all n+1 columns), but the
+  // factorization of [H r] is [R_H  Q'r_top; 0 rho]: its top-right column is exactly Q'r restricted
+  // to the first k rows.
+  *rc = A.block(0, n, k, 1);
+}
+
+void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::MatrixXd* T, Eigen::VectorXd* rc) {
+  const int m = static_cast<int>(H.rows()), n = static_cast<int>(H.cols());
+  const int k = std::min(m, n);
+  Eigen::SparseMatrix<double> A = H.sparseView();
+  A.makeCompressed();
+  Eigen::SPQR<Eigen::SparseMatrix<double>> spqr;
+  spqr.setSPQROrdering(SPQR_ORDERING_FIXED);  // keep the column order: T is then directly usable
+  spqr.setPivotThreshold(-1.0);               // no rank detection: keep every column
+  spqr.compute(A);
+  const Eigen::VectorXd qtr = spqr.matrixQ().transpose() * r;
+  Eigen::MatrixXd R = Eigen::MatrixXd(spqr.matrixR());
+  *T = R.topRows(std::min<int>(k, static_cast<int>(R.rows())));
+  if (T->rows() < k) {
+    Eigen::MatrixXd Tk = Eigen::MatrixXd::Zero(k, n);
+    Tk.topRows(T->rows()) = *T;
+    *T = Tk;
+  }
+  *rc = qtr.head(k);
+}
+
+bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
+  const int n = static_cast<int>(P->rows());
+  const int nc = static_cast<int>(T.cols());
+  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'.
+  Eigen::MatrixXd PHt;
+  PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
+  Eigen::MatrixXd S;
+  S.noalias() = T * PHt.middleRows(c0, nc);
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return false;
+  // K = P H' S^-1, computed as (S^-1 H P)'.
+  const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());
+  *dx = Kt.transpose() * r;
+  // P <- P - K S K' = P - K (P H')'  ; then symmetrize (the rounding of the subtraction only).
+  P->noalias() -= Kt.transpose() * PHt.transpose();
+  *P = 0.5 * (*P + P->transpose()).eval();
+  (void)n;
+  return true;
+}
+
+bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOptions& opt, FilterState* s,
+               UpdateStats* stats) {
+  UpdateStats st;
+  if (features.empty()) {
+    if (stats) *stats = st;
+    return false;
+  }
+  // Active 6-column blocks (the stacked matrix skips columns no feature touches, the IMU block
+  // included: the camera does not observe it directly).
+  const int c0 = s->extrinsicIndex();  // first non-IMU column (extrinsics or the first clone)
+  const int n_non_imu = s->dim() - c0;
+  int rows = 0;
+  for (const auto& f : features) rows += static_cast<int>(f.r.size());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, n_non_imu);
+  Eigen::VectorXd r(rows);
+  int row = 0;
+  for (const auto& f : features) {
+    const int fr = static_cast<int>(f.r.size());
+    for (std::size_t b = 0; b < f.blocks.size(); ++b)
+      H.block(row, f.blocks[b] - c0, fr, 6) = f.H.block(0, 6 * b, fr, 6);
+    r.segment(row, fr) = f.r;
+    row += fr;
+  }
+  st.rows_stacked = rows;
+
+  Eigen::MatrixXd T;
+  Eigen::VectorXd rc;
+  if (rows > n_non_imu) {
+    bool sparse = opt.qr == QrMethod::kSparse;
+    if (opt.qr == QrMethod::kAuto && rows >= opt.sparse_min_rows) {
+      const double nnz = static_cast<double>((H.array() != 0.0).count());
+      sparse = nnz / (static_cast<double>(rows) * n_non_imu) < opt.max_density_for_sparse;
+    }
+    if (sparse) compressSparse(H, r, &T, &rc); else compressDense(H, r, &T, &rc);
+    st.used_sparse_qr = sparse;
+  } else {
+    T = std::move(H);
+    rc = std::move(r);
+  }
+  st.rows_after_qr = static_cast<int>(T.rows());
+  Eigen::VectorXd dx;
+  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx);
+  if (ok) injectErrorState(dx, s);
+  if (stats) *stats = st;
+  return ok;
+}
+
+}  // namespace mono_msckf
