@@ -6,6 +6,18 @@
 
 namespace mono_msckf {
 
+namespace {
+// Right after augmentation a clone equals the IMU pose, so P is legitimately singular (PSD, not
+// PD): a pivoted LDLT with a relative tolerance on its diagonal separates that from a genuinely
+// indefinite covariance.
+bool positiveSemidefinite(const Eigen::MatrixXd& P) {
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(P);
+  // (info() is not used: Eigen flags a rounding-level negative pivot of a PSD matrix as an issue.)
+  const Eigen::VectorXd D = ldlt.vectorD();
+  return D.allFinite() && D.minCoeff() >= -1e-9 * std::max(D.maxCoeff(), 1e-300);
+}
+}  // namespace
+
 Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message) {
   std::ostringstream os;
   bool finite = s.imu.allFinite() && s.extrinsics.q_b_c.allFinite() && s.extrinsics.p_c_in_b.allFinite();
@@ -18,8 +30,8 @@ Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::strin
     os << "non-finite covariance";
   } else if ((s.P.diagonal().array() <= 0.0).any()) {
     os << "covariance has a non-positive diagonal entry";
-  } else if (s.P.llt().info() != Eigen::Success) {
-    os << "covariance not positive definite";
+  } else if (!positiveSemidefinite(s.P)) {
+    os << "covariance not positive (semi)definite";
   } else if (s.imu.v_b_in_w.norm() > opt.max_speed_m_s) {
     os << "speed " << s.imu.v_b_in_w.norm() << " m/s beyond max_speed_m_s " << opt.max_speed_m_s;
   } else if (s.imu.bg_rad_s.cwiseAbs().maxCoeff() > opt.max_gyro_bias_rad_s) {

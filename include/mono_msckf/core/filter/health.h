@@ -10,7 +10,7 @@
 namespace mono_msckf {
 
 // kOk, or kDiverged with *message naming what failed: non-finite state or covariance, covariance
-// not positive definite (Cholesky), speed or a bias beyond its limit.
+// not positive semidefinite (pivoted LDLT), speed or a bias beyond its limit.
 Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message);
 
 }  // namespace mono_msckf
