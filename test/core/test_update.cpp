@@ -1,0 +1,185 @@
+// Nullspace projection + QR compression + EKF update: the compressed system (dense Householder or
+// SPQR) gives the same update as the uncompressed projected one; chi-square quantiles; gating.
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "mono_msckf/core/filter/chi2.h"
+#include "mono_msckf/core/filter/measurement.h"
+#include "mono_msckf/core/filter/update.h"
+
+using namespace mono_msckf;
+
+namespace {
+constexpr double kSigma = 1.0 / 460.0;
+
+// A window of clones moving along x, looking along +z, points 3-6 m ahead, observations with noise.
+struct Problem {
+  FilterState s;
+  std::vector<ProjectedFeature> features;
+};
+
+Problem randomProblem(std::mt19937& rng, int clones, int n_features) {
+  std::normal_distribution<double> N(0.0, 1.0);
+  Problem pr;
+  FilterState& s = pr.s;
+  s.estimate_extrinsics = true;
+  s.extrinsics.p_c_in_b = Vec3(0.05, 0.0, 0.0);
+  for (int k = 0; k < clones; ++k) {
+    Clone c;
+    c.id = k;
+    c.p_b_in_w = Vec3(0.05 * k, 0.01 * N(rng), 0.01 * N(rng));
+    c.q_w_b = Quaternion::exp(0.02 * Vec3(N(rng), N(rng), N(rng)));
+    s.clones.push_back(c);
+  }
+  const int n = s.dim();
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n) * 0.01;
+  s.P = A * A.transpose() + Eigen::MatrixXd::Identity(n, n) * 1e-4;
+  for (int f = 0; f < n_features; ++f) {
+    const Vec3 p(N(rng), N(rng), 3.0 + 3.0 * std::abs(N(rng)));
+    const int len = 3 + f % (clones - 2);
+    const int first = f % (clones - len + 1);
+    std::vector<int> idx;
+    std::vector<Eigen::Vector2d> uv;
+    for (int k = first; k < first + len; ++k) {
+      Eigen::Vector2d z;
+      project(s.clones[k], s.extrinsics, p, &z);
+      idx.push_back(k);
+      uv.push_back(z + kSigma * Eigen::Vector2d(N(rng), N(rng)));
+    }
+    ProjectedFeature pf;
+    if (buildProjectedFeature(s, idx, uv, p + 0.01 * Vec3(N(rng), N(rng), N(rng)), &pf)) pr.features.push_back(pf);
+  }
+  return pr;
+}
+
+// Reference: the stacked projected system, no compression, straight EKF equations.
+void referenceUpdate(const Problem& pr, Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
+  const int n = pr.s.dim();
+  int rows = 0;
+  for (const auto& f : pr.features) rows += static_cast<int>(f.r.size());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, n);
+  Eigen::VectorXd r(rows);
+  int row = 0;
+  for (const auto& f : pr.features) {
+    const int fr = static_cast<int>(f.r.size());
+    for (std::size_t b = 0; b < f.blocks.size(); ++b) H.block(row, f.blocks[b], fr, 6) = f.H.block(0, 6 * b, fr, 6);
+    r.segment(row, fr) = f.r;
+    row += fr;
+  }
+  const Eigen::MatrixXd S = H * pr.s.P * H.transpose() + kSigma * kSigma * Eigen::MatrixXd::Identity(rows, rows);
+  const Eigen::MatrixXd K = pr.s.P * H.transpose() * S.inverse();
+  *dx = K * r;
+  const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(n, n) - K * H;
+  // Joseph form as the reference.
+  *P = IKH * pr.s.P * IKH.transpose() + kSigma * kSigma * K * K.transpose();
+}
+}  // namespace
+
+TEST(Update, CompressedEqualsUncompressed) {
+  std::mt19937 rng(1);
+  const Problem pr = randomProblem(rng, 12, 40);
+  Eigen::MatrixXd P_ref;
+  Eigen::VectorXd dx_ref;
+  referenceUpdate(pr, &P_ref, &dx_ref);
+  for (QrMethod m : {QrMethod::kDense, QrMethod::kSparse}) {
+    // Run the production path on a copy, recover dx from the nominal change of a zero state.
+    FilterState s = pr.s;
+    int rows = 0;
+    for (const auto& f : pr.features) rows += static_cast<int>(f.r.size());
+    const int c0 = s.extrinsicIndex();
+    const int nc = s.dim() - c0;
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, nc);
+    Eigen::VectorXd r(rows);
+    int row = 0;
+    for (const auto& f : pr.features) {
+      const int fr = static_cast<int>(f.r.size());
+      for (std::size_t b = 0; b < f.blocks.size(); ++b) H.block(row, f.blocks[b] - c0, fr, 6) = f.H.block(0, 6 * b, fr, 6);
+      r.segment(row, fr) = f.r;
+      row += fr;
+    }
+    ASSERT_GT(rows, nc);  // the compression really reduces rows here
+    Eigen::MatrixXd T;
+    Eigen::VectorXd rc;
+    if (m == QrMethod::kDense) compressDense(H, r, &T, &rc); else compressSparse(H, r, &T, &rc);
+    EXPECT_EQ(T.rows(), nc);
+    Eigen::VectorXd dx;
+    ASSERT_TRUE(kalmanCorrection(T, rc, c0, kSigma * kSigma, &s.P, &dx));
+    const double edx = (dx - dx_ref).norm() / dx_ref.norm();
+    const double eP = (s.P - P_ref).norm() / P_ref.norm();
+    std::printf("[update] %s QR: %d stacked rows -> %d; relative difference to the uncompressed update: dx %.2e, "
+                "P %.2e\n", m == QrMethod::kDense ? "dense Householder" : "SPQR", rows, static_cast<int>(T.rows()),
+                edx, eP);
+    EXPECT_LT(edx, 1e-9);
+    EXPECT_LT(eP, 1e-9);
+  }
+  // The full production entry point (auto choice, injection) gives the same covariance.
+  FilterState s = pr.s;
+  UpdateOptions uo;
+  uo.sigma2 = kSigma * kSigma;
+  UpdateStats st;
+  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  EXPECT_LT((s.P - P_ref).norm() / P_ref.norm(), 1e-9);
+  EXPECT_LT((s.clones[3].p_b_in_w - pr.s.clones[3].p_b_in_w - dx_ref.segment<3>(pr.s.cloneIndex(3) + 3)).norm(), 1e-12);
+}
+
+TEST(Update, NullspaceRemovesFeatureDependence) {
+  // The projected residual must not change (to first order) when the feature estimate moves:
+  // it is the component of the residual orthogonal to the column space of H_f.
+  std::mt19937 rng(2);
+  Problem pr = randomProblem(rng, 8, 0);
+  const Vec3 p(0.2, -0.1, 4.0);
+  std::vector<int> idx;
+  std::vector<Eigen::Vector2d> uv;
+  for (int k = 0; k < 8; ++k) {
+    Eigen::Vector2d z;
+    project(pr.s.clones[k], pr.s.extrinsics, p, &z);
+    idx.push_back(k);
+    uv.push_back(z + Eigen::Vector2d(1e-3 * (k % 3), -1e-3 * (k % 2)));
+  }
+  ProjectedFeature a, b;
+  ASSERT_TRUE(buildProjectedFeature(pr.s, idx, uv, p, &a));
+  ASSERT_TRUE(buildProjectedFeature(pr.s, idx, uv, p + Vec3(1e-4, -1e-4, 1e-4), &b));
+  EXPECT_EQ(a.r.size(), 2 * 8 - 3);
+  // |r| is ~1e-3; a 1e-4 m move changes the raw residual by ~3e-5, the projected one by O(1e-8).
+  // The sign/basis of the nullspace may differ between the two; compare norms.
+  EXPECT_NEAR(a.r.norm(), b.r.norm(), 1e-6);
+}
+
+TEST(Update, ChiSquareQuantiles) {
+  const int dof[] = {1, 2, 3, 10, 17, 30, 100, 300};
+  const double ref[] = {3.841459, 5.991465, 7.814728, 18.307038, 27.587112, 43.772972, 124.342113, 341.395138};
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_NEAR(chi2Quantile(0.95, dof[i]), ref[i], 1e-5 * ref[i]) << dof[i];
+    EXPECT_NEAR(chi2Cdf(chi2Quantile(0.95, dof[i]), dof[i]), 0.95, 1e-10);
+  }
+  const Chi2Table t(0.95, 50);
+  EXPECT_NEAR(t(10), 18.307038, 1e-5);
+  EXPECT_NEAR(t(300), 341.395138, 1e-3);  // beyond the table: computed on the fly
+}
+
+TEST(Update, GateRejectsOutlier) {
+  std::mt19937 rng(3);
+  Problem pr = randomProblem(rng, 8, 0);
+  pr.s.P = Eigen::MatrixXd::Identity(pr.s.dim(), pr.s.dim()) * 1e-6;
+  const Vec3 p(0.2, -0.1, 4.0);
+  std::vector<int> idx;
+  std::vector<Eigen::Vector2d> uv;
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int k = 0; k < 8; ++k) {
+    Eigen::Vector2d z;
+    project(pr.s.clones[k], pr.s.extrinsics, p, &z);
+    idx.push_back(k);
+    uv.push_back(z + kSigma * Eigen::Vector2d(N(rng), N(rng)));
+  }
+  const Chi2Table chi2;
+  ProjectedFeature good, bad;
+  ASSERT_TRUE(buildProjectedFeature(pr.s, idx, uv, p, &good));
+  EXPECT_TRUE(passesGate(pr.s, kSigma * kSigma, 1.0, chi2, &good)) << good.gamma;
+  uv[4] += Eigen::Vector2d(20 * kSigma, -15 * kSigma);
+  ASSERT_TRUE(buildProjectedFeature(pr.s, idx, uv, p, &bad));
+  EXPECT_FALSE(passesGate(pr.s, kSigma * kSigma, 1.0, chi2, &bad)) << bad.gamma;
+  std::printf("[gate] inlier gamma %.1f, outlier gamma %.1f, threshold %.1f (dof 13)\n", good.gamma, bad.gamma, chi2(13));
+}
