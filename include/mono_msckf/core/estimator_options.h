@@ -52,7 +52,7 @@ struct EstimatorOptions {
 
   // --- Static initialization (paper Algorithm 1) ------------------------------------------------
   double still_max_displacement_px = 0.8;       // max feature motion between frames to call it still
-  int still_min_frames = 20;                    // consecutive still frames before initializing
+  int still_min_frames = 30;                    // consecutive still frames before initializing (1.5 s at 20 Hz)
   int still_min_tracked_features = 20;          // fewer than this: cannot judge motion
   double still_max_imu_gap_s = 0.05;            // a longer IMU gap in the still interval: wait
   double still_max_accel_std_m_s2 = 2.0;        // beyond: the platform is not still (rotor vibration ~0.5)
