@@ -245,7 +245,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   out->timings.prune_ms = msSince(t0);
 
   std::string msg;
-  out->health = checkHealth(state, opt, &msg);
+  out->health = checkHealth(state, opt, &msg, next_clone_id % static_cast<std::uint64_t>(opt.psd_check_period_frames) == 0);
   out->health_message = msg;
   if (out->health == Health::kDiverged) {
     diverged = true;

@@ -61,6 +61,7 @@ std::string EstimatorOptions::validate() const {
   if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
   if (!pos(max_gyro_bias_rad_s)) return "max_gyro_bias_rad_s must be > 0";
   if (!pos(max_accel_bias_m_s2)) return "max_accel_bias_m_s2 must be > 0";
+  if (psd_check_period_frames < 1) return "psd_check_period_frames must be >= 1";
   return "";
 }
 
@@ -97,7 +98,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
      << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
      << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s
-     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "\n";
+     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "  psd_check_period_frames: " << psd_check_period_frames
+     << "\n";
 }
 
 }  // namespace mono_msckf

@@ -73,6 +73,8 @@ struct EstimatorOptions {
   double max_speed_m_s = 30.0;
   double max_gyro_bias_rad_s = 0.5;
   double max_accel_bias_m_s2 = 3.0;
+  int psd_check_period_frames = 10;             // full (LDLT) covariance check every N frames;
+                                                //   finiteness and diagonal are checked every frame
 
   // Empty when valid, otherwise a message naming the offending parameter.
   std::string validate() const;

@@ -18,7 +18,7 @@ bool positiveSemidefinite(const Eigen::MatrixXd& P) {
 }
 }  // namespace
 
-Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message) {
+Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message, bool full_psd_check) {
   std::ostringstream os;
   bool finite = s.imu.allFinite() && s.extrinsics.q_b_c.allFinite() && s.extrinsics.p_c_in_b.allFinite();
   for (const Clone& c : s.clones) finite = finite && c.q_w_b.allFinite() && c.p_b_in_w.allFinite();
@@ -30,7 +30,7 @@ Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::strin
     os << "non-finite covariance";
   } else if ((s.P.diagonal().array() <= 0.0).any()) {
     os << "covariance has a non-positive diagonal entry";
-  } else if (!positiveSemidefinite(s.P)) {
+  } else if (full_psd_check && !positiveSemidefinite(s.P)) {
     os << "covariance not positive (semi)definite";
   } else if (s.imu.v_b_in_w.norm() > opt.max_speed_m_s) {
     os << "speed " << s.imu.v_b_in_w.norm() << " m/s beyond max_speed_m_s " << opt.max_speed_m_s;

@@ -95,23 +95,34 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
 
 bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
                       Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
-  const int n = static_cast<int>(P->rows());
   const int nc = static_cast<int>(T.cols());
-  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'.
-  Eigen::MatrixXd PHt;
-  PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
-  Eigen::MatrixXd S;
-  S.noalias() = T * PHt.middleRows(c0, nc);
+  const int k = static_cast<int>(T.rows());
+  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
+  Eigen::MatrixXd PHt(P->rows(), k);
+  if (k == nc) {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
+  } else {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
+  }
+  Eigen::MatrixXd S(k, k);
+  if (k == nc) {
+    S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
+  } else {
+    S.noalias() = T * PHt.middleRows(c0, nc);
+  }
   S.diagonal().array() += sigma2;
-  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(S);  // in place: S = L L'
   if (llt.info() != Eigen::Success) return false;
-  // K = P H' S^-1, computed as (S^-1 H P)'.
-  const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());
-  *dx = Kt.transpose() * r;
-  // P <- P - K S K' = P - K (P H')'  ; then symmetrize (the rounding of the subtraction only).
-  P->noalias() -= Kt.transpose() * PHt.transpose();
-  *P = 0.5 * (*P + P->transpose()).eval();
-  (void)n;
+  // With X = L^-1 (P H')':  K S K' = X' X and dx = K r = X' (L^-1 r). One triangular solve and a
+  // symmetric rank-k update instead of forming K: about half the flops of the textbook form.
+  Eigen::MatrixXd X = PHt.transpose();
+  llt.matrixL().solveInPlace(X);
+  Eigen::VectorXd y = r;
+  llt.matrixL().solveInPlace(y);
+  dx->noalias() = X.transpose() * y;
+  P->selfadjointView<Eigen::Lower>().rankUpdate(X.transpose(), -1.0);
+  // Mirror the updated lower triangle: P stays exactly symmetric.
+  P->triangularView<Eigen::StrictlyUpper>() = P->transpose();
   return true;
 }
 

@@ -11,6 +11,7 @@ namespace mono_msckf {
 
 // kOk, or kDiverged with *message naming what failed: non-finite state or covariance, covariance
 // not positive semidefinite (pivoted LDLT), speed or a bias beyond its limit.
-Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message);
+// full_psd_check: also run the O(n^3) positive-semidefiniteness test.
+Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message, bool full_psd_check = true);
 
 }  // namespace mono_msckf
