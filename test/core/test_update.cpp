@@ -106,7 +106,7 @@ TEST(Update, CompressedEqualsUncompressed) {
     if (m == QrMethod::kDense) compressDense(H, r, &T, &rc); else compressSparse(H, r, &T, &rc);
     EXPECT_EQ(T.rows(), nc);
     Eigen::VectorXd dx;
-    ASSERT_TRUE(kalmanCorrection(T, rc, c0, kSigma * kSigma, &s.P, &dx));
+    ASSERT_TRUE(kalmanCorrection(T, rc, c0, kSigma * kSigma, &s.P, &dx, true));
     const double edx = (dx - dx_ref).norm() / dx_ref.norm();
     const double eP = (s.P - P_ref).norm() / P_ref.norm();
     std::printf("[update] %s QR: %d stacked rows -> %d; relative difference to the uncompressed update: dx %.2e, "

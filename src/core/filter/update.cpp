@@ -94,17 +94,18 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
 }
 
 bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
-                      Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
   const int nc = static_cast<int>(T.cols());
-  const int k = static_cast<int>(T.rows());
+  const int k = upper_triangular && T.rows() == T.cols() ? nc : -1;
   // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
-  Eigen::MatrixXd PHt(P->rows(), k);
+  const int rows = static_cast<int>(T.rows());
+  Eigen::MatrixXd PHt(P->rows(), rows);
   if (k == nc) {
     PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
   } else {
     PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
   }
-  Eigen::MatrixXd S(k, k);
+  Eigen::MatrixXd S(rows, rows);
   if (k == nc) {
     S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
   } else {
@@ -167,7 +168,7 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
   }
   st.rows_after_qr = static_cast<int>(T.rows());
   Eigen::VectorXd dx;
-  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx);
+  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx, rows > n_non_imu);
   if (ok) injectErrorState(dx, s);
   if (stats) *stats = st;
   return ok;

@@ -64,8 +64,9 @@ void compressDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::Ma
 void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::MatrixXd* T, Eigen::VectorXd* rc);
 
 // EKF update on the columns [c0, c0 + T.cols()) of the error state, noise sigma2 I.
-// Returns dx; P is updated and symmetrized. False if S is not positive definite.
+// Returns dx; P is updated and kept exactly symmetric. False if S is not positive definite.
+// upper_triangular: T is a square QR factor (its zero lower triangle is skipped).
 bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
-                      Eigen::MatrixXd* P, Eigen::VectorXd* dx);
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular = false);
 
 }  // namespace mono_msckf
