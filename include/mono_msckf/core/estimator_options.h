@@ -37,7 +37,7 @@ struct EstimatorOptions {
   int max_clones = 20;                          // window size N (clones)
   int max_track_length = 20;                    // frames; a track this long is used while tracked
   int min_track_length = 3;                     // observations needed to use a feature
-  PruningPolicy pruning = PruningPolicy::kOldest;
+  PruningPolicy pruning = PruningPolicy::kKeyframe;  // measured in test_filter_window (see window.h)
   double keyframe_min_translation_m = 0.05;     // kKeyframe: a clone closer than this and
   double keyframe_min_rotation_rad = 0.035;     //   turned less than this is redundant
   std::size_t max_map_features = 3000;          // tracks kept at most (bounded memory)
