@@ -177,6 +177,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         uv.push_back(t->uv[i]);
       }
       if (static_cast<int>(idx.size()) >= opt.min_track_length) {
+        ++out->candidates;
         TriangulationOutput to;
         const auto t0 = Clock::now();
         const TriangulationResult tr = triangulate(cams, uv, tri, &to);
@@ -188,7 +189,12 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
             accepted.push_back(pf);
             out->points_in_w.push_back(to.p_in_w);
             ++used;
+          } else {
+            ++out->rejected_gate;
           }
+        } else {
+          ++out->rejected_triangulation;
+          if (tr == TriangulationResult::kSmallParallax) ++out->rejected_parallax;
         }
       }
     }

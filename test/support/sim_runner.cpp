@@ -82,6 +82,10 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
     res.final_yaw_err_deg = std::fabs(dth.z()) * 180.0 / M_PI;
     res.final_rot_err_deg = dth.norm() * 180.0 / M_PI;
     feats += out.features_used;
+    res.mean_candidates += out.candidates;
+    res.mean_rejected_tri += out.rejected_triangulation;
+    res.mean_rejected_parallax += out.rejected_parallax;
+    res.mean_rejected_gate += out.rejected_gate;
     ms += out.timings.total_ms;
     res.timings.push_back(out.timings);
     ++n;
@@ -92,6 +96,10 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
     res.mean_nees_rot = nees_r / n;
     res.mean_nees_pos = nees_p / n;
     res.mean_features_used = feats / n;
+    res.mean_candidates /= n;
+    res.mean_rejected_tri /= n;
+    res.mean_rejected_parallax /= n;
+    res.mean_rejected_gate /= n;
     res.mean_total_ms = ms / n;
   }
   (void)so;

@@ -25,6 +25,7 @@ struct SimRunResult {
   double mean_nees_rot = 0.0, mean_nees_pos = 0.0;    // averaged over frames
   std::vector<double> nees_rot, nees_pos;             // per frame
   double mean_features_used = 0.0;
+  double mean_candidates = 0.0, mean_rejected_tri = 0.0, mean_rejected_parallax = 0.0, mean_rejected_gate = 0.0;
   double mean_total_ms = 0.0;
   std::vector<BackendTimings> timings;
 };

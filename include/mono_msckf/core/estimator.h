@@ -48,6 +48,10 @@ struct EstimatorOutput {
   double frame_t_s = 0.0;
   bool frame_processed = false;
   int clones = 0;                                   // window size after this frame
+  int candidates = 0;                               // tracks tried this frame (lost or at max length)
+  int rejected_triangulation = 0;                   // of those: triangulation failed (any reason)
+  int rejected_parallax = 0;                        //   of which: parallax too small
+  int rejected_gate = 0;                            // triangulated but failed the chi-square gate
 };
 
 // The back-end: static initialization, then MSCKF propagation / augmentation / update / pruning.
