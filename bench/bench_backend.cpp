@@ -67,19 +67,21 @@ void benchQr() {
 
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 30.0;
+  const int cap = argc > 2 ? std::atoi(argv[2]) : EstimatorOptions().max_tracked_features_per_update;
   FeatureSimOptions so;
   so.duration_s = duration;
   so.features_per_frame = 150;
   so.seed = 3;
   const SimData d = simulate(so);
   std::printf("Back-end per-frame timing, feature-level simulation, %.0f s at 20 Hz, 150 features/frame, "
-              "IMU 200 Hz (ms: median / p95)\n", duration);
+              "IMU 200 Hz, max_tracked_features_per_update %d (ms: median / p95)\n", duration, cap);
   std::printf("%6s %13s %13s %13s %13s %13s %13s %8s %8s\n", "window", "propagate", "augment", "triangulate",
               "update+QR", "prune", "TOTAL", "feat/upd", "ATE m");
   for (int window : {10, 20, 30}) {
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
     eo.max_clones = window;
     eo.max_track_length = window;
+    eo.max_tracked_features_per_update = cap;
     const SimRunResult r = runEstimatorOnSim(d, eo, 5, false);
     std::vector<double> p, a, t, u, pr, tot;
     for (std::size_t k = 20; k < r.timings.size(); ++k) {  // skip the window filling up

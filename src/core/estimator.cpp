@@ -159,12 +159,14 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   // Camera poses of every clone once per frame.
   std::vector<CameraPose> clone_cams(state.clones.size());
   for (std::size_t k = 0; k < state.clones.size(); ++k) clone_cams[k] = cameraPose(state.clones[k], state.extrinsics);
-  int used = 0;
+  int used = 0, used_tracked = 0;
   ProjectedFeature pf;
   for (const UpdateCandidate& c : cands) {
     const FeatureTrack* t = features.find(c.id);
     bool ok = false;
-    if (t != nullptr && used < opt.max_features_per_update) {
+    const bool budget = used < opt.max_features_per_update &&
+                        (c.lost || used_tracked < opt.max_tracked_features_per_update);
+    if (t != nullptr && budget) {
       const std::size_t n_use = c.lost ? t->clone_ids.size() : t->clone_ids.size() - 1;
       cams.clear();
       uv.clear();
@@ -189,6 +191,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
             accepted.push_back(pf);
             out->points_in_w.push_back(to.p_in_w);
             ++used;
+            if (!c.lost) ++used_tracked;
           } else {
             ++out->rejected_gate;
           }

@@ -38,6 +38,7 @@ std::string EstimatorOptions::validate() const {
   if (!pos(keyframe_min_rotation_rad)) return "keyframe_min_rotation_rad must be > 0";
   if (max_map_features < 10) return "max_map_features must be >= 10";
   if (max_features_per_update < 1) return "max_features_per_update must be >= 1";
+  if (max_tracked_features_per_update < 1) return "max_tracked_features_per_update must be >= 1";
   if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
   if (!pos(min_depth_m)) return "min_depth_m must be > 0";
   if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
@@ -83,7 +84,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  min_track_length: " << min_track_length << "  pruning: " << toString(pruning) << "\n"
      << "  keyframe_min_translation_m: " << keyframe_min_translation_m
      << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
-     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update << "\n"
+     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update
+     << "  max_tracked_features_per_update: " << max_tracked_features_per_update << "\n"
      << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
      << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"

@@ -31,9 +31,12 @@ void FeatureMap::selectCandidates(int min_track_length, int max_track_length,
     const int n = static_cast<int>(t.clone_ids.size());
     UpdateCandidate c;
     c.id = t.id;
+    // Priority: lost tracks first (their information is gone if not used now), then tracks at
+    // max length (deferrable: if the update is capped they are retried at the next frame); each
+    // group longest first.
     if (!t.seen_in_newest) {
       c.lost = true;
-      sel.emplace_back(n, c);  // erased in finish() even if too short
+      sel.emplace_back(n + 100000, c);  // erased in finish() even if too short
     } else if (n >= max_track_length && n - 1 >= min_track_length) {
       sel.emplace_back(n - 1, c);
     }

@@ -51,7 +51,8 @@ class FeatureMap {
 
   // Appends the frame's observations under clone clone_id and marks which tracks were seen.
   void addFrame(std::uint64_t clone_id, const FeatureFrame& frame);
-  // The refined mechanism above. Candidates are ordered longest track first.
+  // The refined mechanism above. Candidates: lost tracks first, then tracks at max length (each
+  // group longest first), so a capped update defers only tracks that can still be used later.
   void selectCandidates(int min_track_length, int max_track_length, std::vector<UpdateCandidate>* out) const;
   // After an update attempt: lost tracks are erased; a still-tracked one that was used restarts
   // from its newest observation; one that failed is kept (retried next frame).
