@@ -88,3 +88,19 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
   ASSERT_FALSE(rf.diverged) << rf.message;
   EXPECT_LT(rf.final_pos_err_m, 0.2);
 }
+
+TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
+  FeatureSimOptions so;
+  so.duration_s = 30.0;
+  so.seed = 31;
+  so.outlier_prob = 0.02;  // 2 % of tracked observations jump by 20 px: ~25 % of 15-frame tracks hit
+  const SimData d = simulate(so);
+  const SimRunResult r = runEstimatorOnSim(d, defaultSimEstimatorOptions(so), 5, true);
+  std::printf("[outliers] 2 %% of observations off by 20 px: final position error %.3f m, rms %.3f m, per frame "
+              "%.1f candidates, %.1f rejected by triangulation, %.1f by the gate, %.1f used; NEES rot %.2f pos %.2f\n",
+              r.final_pos_err_m, r.rms_pos_err_m, r.mean_candidates, r.mean_rejected_tri, r.mean_rejected_gate,
+              r.mean_features_used, r.mean_nees_rot, r.mean_nees_pos);
+  ASSERT_FALSE(r.diverged) << r.message;
+  EXPECT_GT(r.mean_rejected_gate + r.mean_rejected_tri, 0.5);
+  EXPECT_LT(r.final_pos_err_m, 0.2);
+}

@@ -121,6 +121,10 @@ SimData simulate(const FeatureSimOptions& o) {
       FeatureObservation ob;
       ob.id = tr.id;
       ob.uv_norm = uv_true + Eigen::Vector2d(sigma_uv * N01(rng), sigma_uv * N01(rng));
+      if (!is_new && o.outlier_prob > 0.0 && U01(rng) < o.outlier_prob) {
+        const double a = 2.0 * M_PI * U01(rng);
+        ob.uv_norm += (o.outlier_px / o.focal_px) * Eigen::Vector2d(std::cos(a), std::sin(a));
+      }
       const Eigen::Vector2f px(static_cast<float>(o.focal_px * ob.uv_norm.x() + 0.5 * o.width_px),
                                static_cast<float>(o.focal_px * ob.uv_norm.y() + 0.5 * o.height_px));
       if (!is_new) max_disp = std::max(max_disp, static_cast<double>((px - tr.px).norm()));

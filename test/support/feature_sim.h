@@ -31,6 +31,8 @@ struct FeatureSimOptions {
   int width_px = 752, height_px = 480;
   double pixel_noise_px = 1.0;
   double track_loss_prob = 0.03;            // per frame
+  double outlier_prob = 0.0;                // per tracked observation: displaced by outlier_px
+  double outlier_px = 20.0;                 //   in a random direction (a mismatch)
   int max_track_frames = 40;                // a track ends after at most this many frames
   ImuNoise noise;                           // densities used to generate the IMU noise
   bool imu_noise = true;
