@@ -48,6 +48,7 @@ std::string EstimatorOptions::validate() const {
   if (still_min_frames < 2) return "still_min_frames must be >= 2";
   if (still_min_tracked_features < 1) return "still_min_tracked_features must be >= 1";
   if (!pos(still_max_imu_gap_s)) return "still_max_imu_gap_s must be > 0";
+  if (!pos(still_max_window_s)) return "still_max_window_s must be > 0";
   if (!pos(still_max_accel_std_m_s2)) return "still_max_accel_std_m_s2 must be > 0";
   if (!pos(still_max_gyro_std_rad_s)) return "still_max_gyro_std_rad_s must be > 0";
   if (!pos(init_roll_pitch_std_rad)) return "init_roll_pitch_std_rad must be > 0";
@@ -91,7 +92,7 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"
      << "  still_max_displacement_px: " << still_max_displacement_px << "  still_min_frames: " << still_min_frames
      << "  still_min_tracked_features: " << still_min_tracked_features
-     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "\n"
+     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "  still_max_window_s: " << still_max_window_s << "\n"
      << "  still_max_accel_std_m_s2: " << still_max_accel_std_m_s2
      << "  still_max_gyro_std_rad_s: " << still_max_gyro_std_rad_s << "\n"
      << "  init std: roll_pitch_rad " << init_roll_pitch_std_rad << " yaw_rad " << init_yaw_std_rad << " pos_m "

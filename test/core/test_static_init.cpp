@@ -209,3 +209,31 @@ TEST(StaticInit, MovingOrFeaturelessOrNoImuDoesNotInitialize) {
     EXPECT_GE(messages, 4);
   }
 }
+
+TEST(StaticInit, ImuStartingLateInitializesOnceTheWindowIsCovered) {
+  std::mt19937 rng(4);
+  EstimatorOptions eo;
+  Estimator est(eo);
+  std::string w;
+  EstimatorOutput out;
+  double t_init = -1.0;
+  for (int k = 0; k < 200 * 8 && t_init < 0.0; ++k) {
+    const double t = k * 0.005;
+    if (t >= 1.0) {  // the IMU driver comes up 1 s after the camera
+      ImuSample s;
+      s.t_s = t;
+      s.accel_m_s2 = Vec3(0.3, -0.2, 9.8);
+      s.gyro_rad_s = Vec3(0.001, -0.002, 0.003);
+      est.addImu(s, &w);
+    }
+    if (k % 10 == 5) {
+      est.addFeatures(stillFrame(t - 0.001, 60, 0.1, rng), &out, &w);
+      if (est.initialized()) t_init = t;
+    }
+  }
+  std::printf("[static init late imu] camera still from 0 s, IMU from 1 s: initialized at %.2f s\n", t_init);
+  ASSERT_GT(t_init, 0.0);
+  EXPECT_LE(t_init, 1.0 + eo.still_max_window_s + 0.2);
+  EXPECT_GE(t_init, 1.0 + 0.05 * (eo.still_min_frames - 1) - 0.2);
+  EXPECT_LT((out.state.bg_rad_s - Vec3(0.001, -0.002, 0.003)).norm(), 1e-9);
+}

@@ -58,6 +58,9 @@ struct EstimatorOptions {
   int still_min_frames = 30;                    // consecutive still frames before initializing (1.5 s at 20 Hz)
   int still_min_tracked_features = 20;          // fewer than this: cannot judge motion
   double still_max_imu_gap_s = 0.05;            // a longer IMU gap in the still interval: wait
+  double still_max_window_s = 3.0;              // IMU averaged over the last <= this much of the
+                                                //   still interval (a long wait, or IMU that started
+                                                //   late, still initializes once the window is covered)
   double still_max_accel_std_m_s2 = 2.0;        // beyond: the platform is not still (rotor vibration ~0.5)
   double still_max_gyro_std_rad_s = 0.1;
   double init_roll_pitch_std_rad = 0.02;        // initial covariance (std devs)

@@ -1,5 +1,6 @@
 #include "mono_msckf/core/init/static_init.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -69,7 +70,8 @@ StillStatus StaticInitializer::addFrame(const FeatureFrame& f) {
 bool StaticInitializer::initialize(const ImuBuffer& imu, double t_end_s, StaticInitResult* out,
                                    std::string* why) const {
   std::vector<ImuSample> s;
-  if (!imu.between(start_t_, t_end_s, &s)) {
+  const double t_begin = std::max(start_t_, t_end_s - opt_.still_max_window_s);
+  if (!imu.between(t_begin, t_end_s, &s)) {
     if (why) *why = "IMU does not cover the still interval";
     return false;
   }
@@ -119,7 +121,7 @@ bool StaticInitializer::initialize(const ImuBuffer& imu, double t_end_s, StaticI
       Vec3::Constant(opt_.init_pos_std_m * opt_.init_pos_std_m),
       Vec3::Constant(opt_.init_bg_std_rad_s * opt_.init_bg_std_rad_s),
       Vec3::Constant(opt_.init_ba_std_m_s2 * opt_.init_ba_std_m_s2);
-  out->still_start_s = start_t_;
+  out->still_start_s = t_begin;
   out->imu_samples = static_cast<int>(n);
   out->accel_std_m_s2 = sa;
   out->gyro_std_rad_s = sg;

@@ -43,8 +43,9 @@ class StaticInitializer {
   bool stillLongEnough() const { return counter_ >= opt_.still_min_frames; }
   double stillStart() const { return start_t_; }
 
-  // Algorithm 1, step 2, over [stillStart(), t_end_s]. False with the reason if the IMU does not
-  // cover the interval (or has a gap), or the IMU says the platform moved.
+  // Algorithm 1, step 2, over [max(stillStart(), t_end_s - still_max_window_s), t_end_s]. False
+  // with the reason if the IMU does not cover that interval (or has a gap), or the IMU says the
+  // platform moved; the caller keeps feeding frames (the window slides over covered IMU).
   bool initialize(const ImuBuffer& imu, double t_end_s, StaticInitResult* out, std::string* why) const;
 
   void reset();
