@@ -54,6 +54,7 @@ struct Estimator::Impl {
     outputs.clear();
     state = FilterState();
     state.estimate_extrinsics = opt.estimate_extrinsics;
+    state.use_fej = opt.use_fej;
     state.extrinsics = opt.extrinsics;
     initialized = false;
     diverged = false;
@@ -65,6 +66,8 @@ struct Estimator::Impl {
   // Full covariance from the IMU block and the extrinsic prior; no clones.
   void startFilter(const ImuState& x, const Mat15& P_imu) {
     state.imu = x;
+    state.v_fej = x.v_b_in_w;
+    state.p_fej = x.p_b_in_w;
     state.clones.clear();
     state.P = Eigen::MatrixXd::Zero(state.cloneStart(), state.cloneStart());
     state.P.topLeftCorner<15, 15>() = P_imu;

@@ -80,7 +80,7 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
      << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
      << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px
-     << "  chi2_multiplier: " << chi2_multiplier << "\n"
+     << "  chi2_multiplier: " << chi2_multiplier << "  use_fej: " << use_fej << "\n"
      << "  max_clones: " << max_clones << "  max_track_length: " << max_track_length
      << "  min_track_length: " << min_track_length << "  pruning: " << toString(pruning) << "\n"
      << "  keyframe_min_translation_m: " << keyframe_min_translation_m

@@ -38,3 +38,29 @@ TEST(EstimatorNees, MonteCarloTwentyRuns) {
   EXPECT_GE(nees_p, 1.0);
   EXPECT_LE(nees_p, 6.0);
 }
+
+// First-estimate Jacobians (option use_fej): same consistency check on fewer runs. Measured over
+// 6 x 60 s runs: orientation NEES by thirds 3.90/4.81/4.25 without FEJ, 3.90/4.61/4.08 with, so
+// FEJ stays off by default (no measurable need); this keeps the option working.
+TEST(EstimatorNees, MonteCarloWithFej) {
+  const int runs = 5;
+  double sum_r = 0.0, sum_p = 0.0;
+  for (int k = 0; k < runs; ++k) {
+    FeatureSimOptions so;
+    so.duration_s = 20.0;
+    so.features_per_frame = 80;
+    so.seed = 200 + k;
+    const SimData d = simulate(so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    eo.use_fej = true;
+    const SimRunResult r = runEstimatorOnSim(d, eo, 2000 + k, true);
+    ASSERT_FALSE(r.diverged) << r.message;
+    sum_r += r.mean_nees_rot / runs;
+    sum_p += r.mean_nees_pos / runs;
+  }
+  std::printf("[nees fej] %d runs x 20 s with FEJ: average orientation NEES %.2f, position NEES %.2f\n", runs, sum_r, sum_p);
+  EXPECT_GE(sum_r, 1.0);
+  EXPECT_LE(sum_r, 6.0);
+  EXPECT_GE(sum_p, 1.0);
+  EXPECT_LE(sum_p, 6.0);
+}

@@ -40,7 +40,19 @@ bool propagateTo(const ImuPropagator& propagator, const ImuBuffer& imu, double t
     acc.add(Phi, Q);
   }
   x.t_s = t_s;
+  if (s->use_fej) {
+    // The composed Phi_v_theta = -[(v1 - v0 - g T) x] and Phi_p_theta = -[(p1 - p0 - v0 T - g T^2/2) x]
+    // telescope over the steps; FEJ replaces the updated (v0, p0) by their predicted values, so
+    // every transition is linearized at the same point and no spurious yaw information appears.
+    const double T = t_s - t0;
+    const Vec3 dv0 = s->imu.v_b_in_w - s->v_fej;
+    const Vec3 dp0 = s->imu.p_b_in_w - s->p_fej;
+    acc.Phi.block<3, 3>(kErrVel, kErrTheta) -= skew(dv0);
+    acc.Phi.block<3, 3>(kErrPos, kErrTheta) -= skew(dp0 + dv0 * T);
+  }
   s->imu = x;
+  s->v_fej = x.v_b_in_w;
+  s->p_fej = x.p_b_in_w;
   propagateCovariance(acc.Phi, acc.Q, &s->P);
   return true;
 }
@@ -52,6 +64,8 @@ void augmentClone(std::uint64_t id, FilterState* s) {
   c.t_s = s->imu.t_s;
   c.q_w_b = s->imu.q_w_b;
   c.p_b_in_w = s->imu.p_b_in_w;
+  c.q_w_b_fej = c.q_w_b;
+  c.p_b_in_w_fej = c.p_b_in_w;
   s->P.conservativeResize(n + 6, n + 6);
   // J P: rows dtheta (0..2) and dp (6..8) of the IMU block.
   s->P.block(n, 0, 3, n) = s->P.block(kErrTheta, 0, 3, n);

@@ -39,4 +39,16 @@ bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Ei
   return true;
 }
 
+bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
+                ObservationJacobian* out) {
+  Eigen::Vector2d h;
+  if (!project(c, e, p_f_in_w, &h)) return false;
+  Clone lin = c;
+  lin.q_w_b = c.q_w_b_fej;
+  lin.p_b_in_w = c.p_b_in_w_fej;
+  if (!observe(lin, e, p_f_in_w, z, out)) return false;
+  out->residual = z - h;
+  return true;
+}
+
 }  // namespace mono_msckf

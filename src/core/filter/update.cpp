@@ -27,7 +27,9 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
   const int cf = 6 * nb;
   ObservationJacobian J;
   for (int i = 0; i < m; ++i) {
-    if (!observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)) return false;
+    const bool ok = s.use_fej ? observeFej(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)
+                              : observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J);
+    if (!ok) return false;
     A.block<2, 6>(2 * i, 6 * (ext_blocks + i)) = J.H_clone;
     if (ext_blocks) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
     A.block<2, 3>(2 * i, cf) = J.H_feature;

@@ -33,6 +33,10 @@ struct ObservationJacobian {
 bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
              ObservationJacobian* out);
 
+// FEJ variant: residual at clone c, Jacobians at the clone's first estimate (q_w_b_fej, p_b_in_w_fej).
+bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
+                ObservationJacobian* out);
+
 // h(x) only (no Jacobians): used by numerical-differentiation tests and reprojection checks.
 bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv);
 

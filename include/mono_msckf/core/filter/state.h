@@ -26,6 +26,10 @@ struct Clone {
   double t_s = 0.0;         // image time
   Quaternion q_w_b;
   Vec3 p_b_in_w = Vec3::Zero();
+  // First estimate (the predicted pose at augmentation, never updated): the linearization point
+  // of the measurement Jacobians when first-estimate Jacobians (FEJ) are enabled.
+  Quaternion q_w_b_fej;
+  Vec3 p_b_in_w_fej = Vec3::Zero();
 };
 
 struct FilterState {
@@ -34,6 +38,11 @@ struct FilterState {
   bool estimate_extrinsics = true;
   std::vector<Clone> clones;   // oldest first
   Eigen::MatrixXd P;           // error-state covariance, dim() x dim()
+  // FEJ: velocity and position of the IMU at imu.t_s as predicted before the last update; the
+  // next propagation linearizes Phi_v_theta, Phi_p_theta about them (filter/augment.h).
+  bool use_fej = false;
+  Vec3 v_fej = Vec3::Zero();
+  Vec3 p_fej = Vec3::Zero();
 
   int extrinsicIndex() const { return kImuErrorDim; }            // valid only if estimate_extrinsics
   int cloneStart() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }
