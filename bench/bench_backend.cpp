@@ -75,8 +75,8 @@ int main(int argc, char** argv) {
   const SimData d = simulate(so);
   std::printf("Back-end per-frame timing, feature-level simulation, %.0f s at 20 Hz, 150 features/frame, "
               "IMU 200 Hz, max_tracked_features_per_update %d (ms: median / p95)\n", duration, cap);
-  std::printf("%6s %13s %13s %13s %13s %13s %13s %8s %8s\n", "window", "propagate", "augment", "triangulate",
-              "update+QR", "prune", "TOTAL", "feat/upd", "ATE m");
+  std::printf("%6s %13s %13s %13s %13s %13s %13s %8s %9s\n", "window", "propagate", "augment", "triangulate",
+              "update+QR", "prune", "TOTAL", "feat/upd", "rmsErr m");
   for (int window : {10, 20, 30}) {
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
     eo.max_clones = window;
