@@ -14,8 +14,8 @@ SineDerivatives evaluate(const SinusoidParams& s, double t) {
   for (int i = 0; i < 3; ++i) {
     const double arg = s.omega_rad_s[i] * t + s.phase_rad[i];
     const double w = s.omega_rad_s[i];
-    d.f[i] = s.offset[i] + s.amplitude[i] * std::sin(arg);
-    d.df[i] = s.amplitude[i] * w * std::cos(arg);
+    d.f[i] = s.offset[i] + s.rate[i] * t + s.amplitude[i] * std::sin(arg);
+    d.df[i] = s.rate[i] + s.amplitude[i] * w * std::cos(arg);
     d.ddf[i] = -s.amplitude[i] * w * w * std::sin(arg);
   }
   return d;

@@ -21,11 +21,12 @@ struct SinusoidParams {
   Vec3 omega_rad_s = Vec3::Zero();
   Vec3 phase_rad = Vec3::Zero();
   Vec3 offset = Vec3::Zero();
+  Vec3 rate = Vec3::Zero();  // constant drift per second added to each axis (e.g. a yaw spin)
 };
 
 class AnalyticTrajectory {
  public:
-  // position(t) = offset + amplitude .* sin(omega t + phase) per axis, likewise for the
+  // position(t) = offset + rate t + amplitude .* sin(omega t + phase) per axis, likewise for the
   // (roll, pitch, yaw) Euler angles of R_w_b = Rz(yaw) Ry(pitch) Rx(roll).
   AnalyticTrajectory(const SinusoidParams& position, const SinusoidParams& euler,
                      const Vec3& gravity_in_w = Vec3(0, 0, -9.81));

@@ -1,11 +1,11 @@
-// Smooth analytic trajectory for the simulators: sums of sinusoids for position and for the
-// Z-Y-X Euler angles. Pose, velocity and acceleration are analytic; body angular velocity is the
-// central difference of the rotation on SO(3) (error ~ h^2 |w|^3, below 1e-9 rad/s here).
+// The feature-level simulator's view of the analytic sinusoid trajectory (support/analytic_trajectory.h):
+// its parameters in the simulator's terms, and samples without gravity-dependent quantities.
 #pragma once
 
 #include <Eigen/Core>
 
 #include "mono_msckf/core/imu/imu_types.h"
+#include "support/analytic_trajectory.h"
 
 namespace mono_msckf {
 namespace test {
@@ -31,13 +31,13 @@ struct SinusoidTrajectoryParams {
 
 class SinusoidTrajectory {
  public:
-  explicit SinusoidTrajectory(const SinusoidTrajectoryParams& p = SinusoidTrajectoryParams()) : p_(p) {}
+  explicit SinusoidTrajectory(const SinusoidTrajectoryParams& p = SinusoidTrajectoryParams());
   TrajectorySample at(double t) const;
-  Mat3 rotation(double t) const;
   const SinusoidTrajectoryParams& params() const { return p_; }
 
  private:
   SinusoidTrajectoryParams p_;
+  testing_support::AnalyticTrajectory analytic_;
 };
 
 }  // namespace test
