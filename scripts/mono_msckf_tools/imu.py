@@ -1,0 +1,93 @@
+"""IMU synthesis: exact specific force and angular rate of the trajectory, plus the ADIS16448
+error model (white noise, random-walking biases) and rotor-like vibration during the still start.
+
+The IMU frame is the body frame (EuRoC's imu0 T_BS is the identity). Discrete noise per sample:
+white sigma = density * sqrt(rate), bias random-walk step sigma = density / sqrt(rate).
+"""
+import numpy as np
+
+GRAVITY_W = np.array([0.0, 0.0, -9.81])
+
+
+class ImuOptions:
+    def __init__(self, rate_hz=200.0, gyro_noise=1.6968e-4, gyro_walk=1.9393e-5,
+                 accel_noise=2.0e-3, accel_walk=3.0e-3, noise=True,
+                 bias_gyro=(-0.0022, 0.0207, 0.0758), bias_accel=(-0.013, 0.103, 0.093),
+                 vibration="still", vib_accel_std=(0.41, 0.58, 0.20),
+                 vib_gyro_std=(0.015, 0.010, 0.008)):
+        self.rate_hz = float(rate_hz)
+        self.gyro_noise, self.gyro_walk = gyro_noise, gyro_walk
+        self.accel_noise, self.accel_walk = accel_noise, accel_walk
+        self.noise = bool(noise)
+        self.bias_gyro = np.array(bias_gyro, float)
+        self.bias_accel = np.array(bias_accel, float)
+        self.vibration = vibration  # "still", "all" or "off"
+        self.vib_accel_std = np.array(vib_accel_std, float)
+        self.vib_gyro_std = np.array(vib_gyro_std, float)
+
+    def validate(self):
+        if self.rate_hz <= 0:
+            return "rate_hz must be > 0"
+        if self.vibration not in ("still", "all", "off"):
+            return "vibration must be still, all or off"
+        for name in ("gyro_noise", "gyro_walk", "accel_noise", "accel_walk"):
+            if getattr(self, name) < 0:
+                return f"{name} must be >= 0"
+        return ""
+
+
+def vibration_signal(t, rng, std, n_lines=5):
+    """Zero-mean rotor-like vibration (N,3): sinusoids of 50-200 Hz rotor harmonics (aliased by
+    the 200 Hz sampling, as in a real IMU), slowly amplitude-modulated, plus broadband noise;
+    scaled to the per-axis std."""
+    out = np.zeros((len(t), 3))
+    for a in range(3):
+        sig = np.zeros(len(t))
+        for _ in range(n_lines):
+            f = rng.uniform(50.0, 200.0)
+            ph = rng.uniform(0, 2 * np.pi)
+            mod = 1.0 + 0.3 * np.sin(2 * np.pi * rng.uniform(0.2, 1.0) * t + rng.uniform(0, 6.3))
+            sig += rng.uniform(0.5, 1.0) * mod * np.sin(2 * np.pi * f * t + ph)
+        sig /= sig.std() + 1e-12
+        sig = 0.85 * sig + 0.53 * rng.standard_normal(len(t))  # unit variance overall
+        out[:, a] = std[a] * sig
+    return out
+
+
+def synthesize_imu(traj, t_s, options, rng, still_s):
+    """IMU samples at times t_s (relative seconds). Returns dict with gyro, accel (measured),
+    true gyro/accel, the bias trajectories and the vibration (all (N,3))."""
+    q = traj.quaternion(t_s)
+    from .rotations import quat_to_rot
+    R = quat_to_rot(q)
+    a_w = traj.acceleration(t_s)
+    f_b = np.einsum("nji,nj->ni", R, a_w - GRAVITY_W)  # R^T (a - g)
+    w_b = traj.gyro(t_s)
+    n = len(t_s)
+    rate = options.rate_hz
+    if options.noise:
+        bg = options.bias_gyro + np.cumsum(
+            np.vstack([np.zeros(3), rng.standard_normal((n - 1, 3))]) * options.gyro_walk / np.sqrt(rate), 0)
+        ba = options.bias_accel + np.cumsum(
+            np.vstack([np.zeros(3), rng.standard_normal((n - 1, 3))]) * options.accel_walk / np.sqrt(rate), 0)
+        ng = rng.standard_normal((n, 3)) * options.gyro_noise * np.sqrt(rate)
+        na = rng.standard_normal((n, 3)) * options.accel_noise * np.sqrt(rate)
+    else:
+        bg = np.zeros((n, 3))
+        ba = np.zeros((n, 3))
+        ng = np.zeros((n, 3))
+        na = np.zeros((n, 3))
+    vib_a = np.zeros((n, 3))
+    vib_g = np.zeros((n, 3))
+    if options.noise and options.vibration != "off":
+        vib_a = vibration_signal(t_s, rng, options.vib_accel_std)
+        vib_g = vibration_signal(t_s, rng, options.vib_gyro_std)
+        if options.vibration == "still":
+            # full strength while still, fading out over 0.5 s as the motion starts
+            x = np.clip((t_s - still_s) / 0.5, 0.0, 1.0)
+            env = 1.0 - (3 * x ** 2 - 2 * x ** 3)
+            vib_a *= env[:, None]
+            vib_g *= env[:, None]
+    return {"gyro": w_b + bg + ng + vib_g, "accel": f_b + ba + na + vib_a,
+            "gyro_true": w_b, "accel_true": f_b, "bias_gyro": bg, "bias_accel": ba,
+            "quat": q, "R": R}

@@ -1,0 +1,128 @@
+// Per-pixel ray-casting kernel of the simulator's renderer (mono_msckf_tools/render.py holds the
+// numpy reference of the same algorithm). Built at first use with g++ into <repo>/build/sim and
+// called through ctypes. Plain C ABI, no dependencies.
+//
+// Per pixel: world ray = R_wc * (x_u, y_u, 1) (undistorted, so the image carries the lens
+// distortion); the camera is inside the room, so the room hit is the slab exit; boxes are tested
+// only inside their projected pixel window; texture coordinates from the hit point, mip level
+// from the pixel footprint, trilinear lookup in the wrapped-border atlas; then gain, vignette and
+// Gaussian image noise (counter-based hash, deterministic per seed and pixel).
+#include <cmath>
+#include <cstdint>
+
+namespace {
+
+inline uint64_t mix64(uint64_t x) {
+  x ^= x >> 30; x *= 0xbf58476d1ce4e5b9ULL;
+  x ^= x >> 27; x *= 0x94d049bb133111ebULL;
+  x ^= x >> 31;
+  return x;
+}
+
+// Approximately standard normal: sum of four 16-bit uniforms of one hash (Irwin-Hall, unit
+// variance); cheap, and image noise needs no exact tails.
+inline float gauss(uint64_t seed, uint64_t idx) {
+  const uint64_t a = mix64(seed ^ (idx * 0x9e3779b97f4a7c15ULL));
+  const float s = static_cast<float>((a & 0xffff) + ((a >> 16) & 0xffff) + ((a >> 32) & 0xffff) +
+                                     (a >> 48));
+  return (s * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
+}
+
+inline float bilinear(const uint8_t* atlas, int atlas_w, float x, float y) {
+  const int x0 = static_cast<int>(std::floor(x));
+  const int y0 = static_cast<int>(std::floor(y));
+  const float fx = x - x0, fy = y - y0;
+  const uint8_t* p = atlas + static_cast<long>(y0) * atlas_w + x0;
+  const float a = p[0] + fx * (p[1] - p[0]);
+  const float b = p[atlas_w] + fx * (p[atlas_w + 1] - p[atlas_w]);
+  return a + fy * (b - a);
+}
+
+inline float wrapf(float c, float size) { return c - size * std::floor(c / size); }
+
+}  // namespace
+
+extern "C" int mono_msckf_render(
+    int h, int w, const float* rays, const float* ray_norm, const float* alpha,
+    const float* vignette, const double* R, const double* o, const double* room_min,
+    const double* room_max, int n_boxes, const double* box_min, const double* box_max,
+    const int* box_rect, const int* tex_id, const float* inv_texel, const float* off_u,
+    const float* off_v, const float* surf_gain, const uint8_t* atlas, int atlas_w, int n_levels,
+    const float* tile_x, const float* tile_y, int n_tex, int tile_size, float lod_bias,
+    float global_gain, float noise_sigma, uint64_t noise_seed, float* t_out, int16_t* sid_out,
+    uint8_t* out) {
+  const double ox = o[0], oy = o[1], oz = o[2];
+#pragma omp parallel for schedule(dynamic, 8)
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      const long i = static_cast<long>(r) * w + c;
+      const float* ray = rays + 3 * i;
+      const double d[3] = {R[0] * ray[0] + R[1] * ray[1] + R[2] * ray[2],
+                           R[3] * ray[0] + R[4] * ray[1] + R[5] * ray[2],
+                           R[6] * ray[0] + R[7] * ray[1] + R[8] * ray[2]};
+      const double inv[3] = {1.0 / d[0], 1.0 / d[1], 1.0 / d[2]};
+      double t = 1e30;
+      int sid = 0;
+      for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0.0) continue;
+        const double ta = ((d[a] > 0 ? room_max[a] : room_min[a]) - o[a]) * inv[a];
+        if (ta < t) { t = ta; sid = 2 * a + (d[a] > 0 ? 1 : 0); }
+      }
+      for (int b = 0; b < n_boxes; ++b) {
+        const int* rect = box_rect + 4 * b;  // r0, r1, c0, c1
+        if (r < rect[0] || r >= rect[1] || c < rect[2] || c >= rect[3]) continue;
+        double tn = -1e30, tf = 1e30;
+        int an = 0;
+        for (int a = 0; a < 3; ++a) {
+          const double lo = box_min[3 * b + a] - o[a], hi = box_max[3 * b + a] - o[a];
+          if (d[a] == 0.0) {
+            if (lo > 0 || hi < 0) { tn = 1e30; break; }
+            continue;
+          }
+          double t1 = lo * inv[a], t2 = hi * inv[a];
+          if (t1 > t2) { const double s = t1; t1 = t2; t2 = s; }
+          if (t1 > tn) { tn = t1; an = a; }
+          if (t2 < tf) tf = t2;
+        }
+        if (tn <= tf && tn > 0 && tn < t) {
+          t = tn;
+          sid = 6 * (b + 1) + 2 * an + (d[an] < 0 ? 1 : 0);
+        }
+      }
+      const int axis = (sid % 6) / 2;
+      const double X = ox + t * d[0], Y = oy + t * d[1], Z = oz + t * d[2];
+      const double u = axis == 0 ? Y : X;
+      const double v = axis == 2 ? Y : -Z;
+      const float it = inv_texel[sid];
+      const double cu = u * it + off_u[sid];
+      const double cv = v * it + off_v[sid];
+      const float cosv = static_cast<float>(std::fabs(d[axis])) / ray_norm[i];
+      const float foot = static_cast<float>(t) * ray_norm[i] * alpha[i] /
+                         std::sqrt(cosv > 0.03f ? cosv : 0.03f);
+      float lod = std::log2(std::fmax(foot * it, 1e-6f)) + lod_bias;
+      int l0 = static_cast<int>(std::floor(lod));
+      if (l0 < 0) l0 = 0;
+      if (l0 > n_levels - 2) l0 = n_levels - 2;
+      float frac = lod - l0;
+      frac = frac < 0 ? 0 : (frac > 1 ? 1 : frac);
+      const int tx = tex_id[sid];
+      float val = 0;
+      for (int k = 0; k < 2; ++k) {
+        const int lv = l0 + k;
+        const float s = std::ldexp(1.0f, -lv);
+        const float size = static_cast<float>(tile_size >> lv);
+        const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu * s), size) - 0.5f;
+        const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv * s), size) - 0.5f;
+        const float sample = bilinear(atlas, atlas_w, mx, my);
+        val = k == 0 ? sample : val + frac * (sample - val);
+      }
+      float g = val * surf_gain[sid] * vignette[i] * global_gain;
+      if (noise_sigma > 0) g += noise_sigma * gauss(noise_seed, static_cast<uint64_t>(i));
+      g += 0.5f;
+      out[i] = static_cast<uint8_t>(g < 0 ? 0 : (g > 255 ? 255 : g));
+      if (t_out) t_out[i] = static_cast<float>(t);
+      if (sid_out) sid_out[i] = static_cast<int16_t>(sid);
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,194 @@
+"""scripts/simulate: EuRoC-format synthetic sequence (ASL folder + ROS bag) with ground truth.
+
+Usage: scripts/simulate --trajectory NAME_OR_CSV --out DIR [--duration S] [--seed N] [--still S]
+                        [--no-noise] [--camera YAML] [more options: --help]
+"""
+import argparse
+import concurrent.futures
+import json
+import os
+import sys
+import time
+
+import cv2
+import numpy as np
+
+from .asl import AslWriter
+from .bag import BagWriter, TimeOrderedBag
+from .camera import CameraModel, load_camera_yaml
+from .errors import InputError
+from .imu import ImuOptions, synthesize_imu
+from .render import FastRenderer
+from .scene import build_scene
+from .textures import TextureAtlas, make_tiles
+from .trajectory import BUILTIN_NAMES, make_trajectory
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(
+        prog="simulate", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Render a EuRoC-like sequence: camera images (with lens distortion) of a "
+                    "textured room, 200 Hz IMU with ADIS16448 noise, ground truth. Writes "
+                    "DIR/mav0/... (EuRoC ASL folder) and DIR/data.bag (/cam0/image_raw, /imu0, "
+                    "/groundtruth).")
+    p.add_argument("--trajectory", required=True,
+                   help=f"built-in ({', '.join(BUILTIN_NAMES)}) or a EuRoC ground-truth CSV")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--duration", type=float, default=None,
+                   help="seconds of motion to use (default: whole CSV, 60 s for built-ins); "
+                        "the still period comes on top")
+    p.add_argument("--seed", type=int, default=0, help="seed of scene, textures and noise")
+    p.add_argument("--still", type=float, default=3.0, help="still seconds at the first pose")
+    p.add_argument("--no-noise", action="store_true",
+                   help="ideal IMU: no white noise, no biases, no vibration")
+    p.add_argument("--camera", default=None, help="camera sensor.yaml (EuRoC format); default EuRoC cam0")
+    p.add_argument("--vibration", choices=("still", "all", "off"), default="still",
+                   help="rotor vibration on the IMU: during the still start, always, or never")
+    p.add_argument("--image-noise", type=float, default=1.5, help="image noise std (gray levels)")
+    p.add_argument("--motion-blur-ms", type=float, default=0.0,
+                   help="exposure time for motion blur (0 = off; costs 5 renders per frame)")
+    p.add_argument("--brightness-var", type=float, default=0.0,
+                   help="relative amplitude of slow global brightness changes (e.g. 0.1)")
+    p.add_argument("--knot-spacing", type=float, default=0.1, help="trajectory spline knot spacing (s)")
+    p.add_argument("--no-bag", action="store_true", help="write the ASL folder only")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def camera_pose(traj, camera, t):
+    """(R_wc, p_wc) of the camera at relative times t: T_wc = T_wb T_BS."""
+    Rwb = traj.rotation(t)
+    pwb = traj.position(t)
+    T = camera.T_BS
+    return Rwb @ T[:3, :3], pwb + Rwb @ T[:3, 3]
+
+
+def build_world(traj, camera, seed, image_noise):
+    rng_scene = np.random.default_rng([seed, 1])
+    ts = np.linspace(traj.t_begin_s, traj.t_end_s, 4000)
+    _, p_cam = camera_pose(traj, camera, ts)
+    tiles = make_tiles(np.random.default_rng([seed, 2]), n_tiles=10)
+    atlas = TextureAtlas(tiles)
+    scene = build_scene(np.vstack([traj.position(ts), p_cam]), rng_scene, len(tiles))
+    renderer = FastRenderer(camera, scene, atlas, image_noise=image_noise)
+    return scene, renderer
+
+
+def run(args):
+    t_start = time.time()
+    camera = load_camera_yaml(args.camera) if args.camera else CameraModel.euroc_cam0()
+    if args.still < 0:
+        raise InputError(None, None, "--still must be >= 0")
+    traj, info = make_trajectory(args.trajectory, args.duration, args.still, args.knot_spacing)
+    imu_opts = ImuOptions(noise=not args.no_noise, vibration=args.vibration)
+    err = imu_opts.validate()
+    if err:
+        raise InputError(None, None, err)
+    scene, renderer = build_world(traj, camera, args.seed, args.image_noise)
+
+    # time grids: IMU at 200 Hz from t = 0, camera at its rate on the same clock
+    n_imu = int(np.floor(traj.t_end_s * imu_opts.rate_hz + 1e-9)) + 1
+    t_imu = np.arange(n_imu) / imu_opts.rate_hz
+    st_imu = traj.t0_ns + np.rint(t_imu * 1e9).astype(np.int64)
+    n_cam = int(np.floor(traj.t_end_s * camera.rate_hz + 1e-9)) + 1
+    t_cam = np.arange(n_cam) / camera.rate_hz
+    st_cam = traj.t0_ns + np.rint(t_cam * 1e9).astype(np.int64)
+
+    imu = synthesize_imu(traj, t_imu, imu_opts, np.random.default_rng([args.seed, 3]), args.still)
+    p_gt, v_gt = traj.position(t_imu), traj.velocity(t_imu)
+
+    asl = AslWriter(args.out)
+    asl.write_static(camera, imu_opts)
+    asl.write_imu(st_imu, imu["gyro"], imu["accel"])
+    asl.write_groundtruth(st_imu, p_gt, imu["quat"], v_gt, imu["bias_gyro"], imu["bias_accel"])
+    bag_path = os.path.join(args.out, "data.bag")
+    bag = None
+    if not args.no_bag:
+        bag = TimeOrderedBag(BagWriter(bag_path, imu_opts), st_imu, imu["gyro"], imu["accel"],
+                             st_imu, p_gt, imu["quat"])
+
+    blur_s = max(0.0, args.motion_blur_ms) * 1e-3
+    n_sub = 5 if blur_s > 0 else 1
+    phase = np.random.default_rng([args.seed, 4]).uniform(0, 2 * np.pi)
+    png_params = [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=2)
+    pending = []
+    try:
+        from tqdm import tqdm
+        bar = tqdm(total=n_cam, unit="frame", disable=args.no_progress, file=sys.stderr)
+    except ImportError:  # pragma: no cover
+        bar = None
+    t_render0 = time.time()
+    for j in range(n_cam):
+        tj = t_cam[j]
+        sub_t = tj + (np.linspace(-0.5, 0.5, n_sub) * blur_s if n_sub > 1 else np.zeros(1))
+        sub_t = np.clip(sub_t, traj.t_begin_s, traj.t_end_s)
+        Rwc, pwc = camera_pose(traj, camera, sub_t)
+        gain = 1.0 + args.brightness_var * np.sin(2 * np.pi * tj / 9.0 + phase) \
+            * np.sin(2 * np.pi * tj / 23.0)
+        seed_j = (args.seed * 1_000_003 + j) * 2654435761 + 1
+        if n_sub == 1:
+            img = renderer.render(Rwc[0], pwc[0], gain=gain, noise_seed=seed_j)
+        else:
+            acc = np.zeros(renderer.shape, np.float32)
+            for k in range(n_sub):  # noise only once: add it to the average below
+                acc += renderer.render(Rwc[k], pwc[k], gain=gain, noise_seed=0)
+            rng = np.random.default_rng(seed_j)
+            acc = acc / n_sub + rng.standard_normal(acc.shape).astype(np.float32) * args.image_noise
+            img = np.clip(acc + 0.5, 0, 255).astype(np.uint8)
+        pending.append(pool.submit(cv2.imwrite, asl.image_path(st_cam[j]), img, png_params))
+        asl.add_image(st_cam[j])
+        if bag is not None:
+            bag.image(st_cam[j], img)
+        if len(pending) > 8:
+            pending.pop(0).result()
+        if bar is not None:
+            bar.update(1)
+    for f in pending:
+        if not f.result():
+            raise OSError(f"could not write an image under {asl.cam_dir}")
+    pool.shutdown()
+    if bar is not None:
+        bar.close()
+    render_s = time.time() - t_render0
+    asl.finish_camera()
+    if bag is not None:
+        bag.finish()
+    summary = {
+        "trajectory": traj.name, "out": os.path.abspath(args.out), "seed": args.seed,
+        "duration_s": traj.t_end_s, "still_s": args.still, "frames": n_cam, "imu_samples": n_imu,
+        "camera": f"{camera.source} {camera.width}x{camera.height} @ {camera.rate_hz:g} Hz",
+        "scene": scene.describe(), "render_kernel": "c++" if renderer.uses_kernel else "numpy",
+        "render_fps": n_cam / max(render_s, 1e-9),
+        "fit_rms_pos_m": info["fit_rms_pos_m"], "fit_rms_rot_deg": info["fit_rms_rot_deg"],
+        "imu_noise": imu_opts.noise, "vibration": args.vibration if imu_opts.noise else "off",
+        "wall_time_s": time.time() - t_start}
+    with open(os.path.join(args.out, "simulation.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    return summary
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        s = run(args)
+    except InputError as e:
+        print(f"simulate: error: {e}", file=sys.stderr)
+        return 2
+    mav = os.path.join(s["out"], "mav0")
+    print(f"trajectory   {s['trajectory']} ({s['duration_s']:.1f} s incl. {s['still_s']:g} s still; "
+          f"spline fit rms {s['fit_rms_pos_m'] * 1000:.2f} mm / {s['fit_rms_rot_deg']:.3f} deg)")
+    print(f"scene        {s['scene']}")
+    print(f"camera       {s['camera']}, renderer {s['render_kernel']} at {s['render_fps']:.1f} frames/s")
+    print(f"wrote        {mav}/cam0/data/*.png ({s['frames']} images), cam0/data.csv, cam0/sensor.yaml")
+    print(f"wrote        {mav}/imu0/data.csv ({s['imu_samples']} samples, noise "
+          f"{'on' if s['imu_noise'] else 'off'}, vibration {s['vibration']}), imu0/sensor.yaml")
+    print(f"wrote        {mav}/state_groundtruth_estimate0/data.csv, body.yaml")
+    if not args.no_bag:
+        print(f"wrote        {os.path.join(s['out'], 'data.bag')} (/cam0/image_raw, /imu0, /groundtruth)")
+    print(f"wrote        {os.path.join(s['out'], 'simulation.json')}; total {s['wall_time_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
