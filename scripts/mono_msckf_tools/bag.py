@@ -24,7 +24,7 @@ class BagWriter:
         self.Point, self.Pose = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Pose"]
         self.PoseStamped = T["geometry_msgs/msg/PoseStamped"]
         self.writer = Writer(path)
-        self.writer.set_compression(Writer.CompressionFormat.LZ4)
+        # uncompressed like the real EuRoC bags (images barely compress; lz4 only costs time)
         self.writer.open()
         self.conn = {}
         for topic in cam_topics:
