@@ -22,8 +22,12 @@ RPE_LENGTHS_M = (7.0, 14.0, 21.0, 28.0, 35.0)
 def align(p_est, p_gt, mode):
     """(s, R, t) with p_gt ~ s R p_est + t."""
     if mode in ("se3", "sim3"):
-        from evo.core.geometry import umeyama_alignment
-        R, t, s = umeyama_alignment(p_est.T, p_gt.T, with_scale=(mode == "sim3"))
+        from evo.core.geometry import GeometryException, umeyama_alignment
+        try:
+            R, t, s = umeyama_alignment(p_est.T, p_gt.T, with_scale=(mode == "sim3"))
+        except GeometryException as e:
+            raise InputError(None, None, f"{mode} alignment impossible ({e}): the matched "
+                             "positions are (nearly) collinear; try --align posyaw") from None
         return float(s), R, t
     if mode == "posyaw":
         me, mg = p_est.mean(0), p_gt.mean(0)
@@ -84,7 +88,10 @@ def evaluate(est_path, gt_path, mode="se3", max_diff=0.02, offset=0.0):
                          f"time stamp within {max_diff} s (need 3); check the clocks/units")
     pe, qe = est.p[ie], est.q[ie]
     pg, qg = gt.p[ig], gt.q[ig]
-    s, R, t = align(pe, pg, mode)
+    try:
+        s, R, t = align(pe, pg, mode)
+    except InputError as e:
+        raise InputError(est_path, None, e.message) from None
     pa = s * pe @ R.T + t
     qa = quat_mul(rot_to_quat(R), qe)
     e_pos = np.linalg.norm(pa - pg, axis=1)

@@ -171,7 +171,14 @@ def load_kernel(verbose=False):
         return _KERNEL or None
     src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "render_kernel.cpp")
     with open(src, "rb") as f:
-        tag = hashlib.sha1(f.read()).hexdigest()[:12]
+        h = hashlib.sha1(f.read())
+    # -march=native code is CPU specific: the CPU's feature flags are part of the cache key
+    try:
+        with open("/proc/cpuinfo") as f:
+            h.update(next((ln for ln in f if ln.startswith("flags")), "").encode())
+    except OSError:
+        pass
+    tag = h.hexdigest()[:12]
     out_dir = _kernel_build_dir()
     lib_path = os.path.join(out_dir, f"render_kernel_{tag}.so")
     try:
@@ -181,12 +188,14 @@ def load_kernel(verbose=False):
             if cxx is None:
                 raise OSError("no C++ compiler (g++) found")
             tmp = f"{lib_path}.{os.getpid()}.tmp"
-            cmd = [cxx, "-O3", "-fPIC", "-shared", "-std=c++11", "-o", tmp, src]
-            try:  # OpenMP if the compiler has it: rows render on all cores
-                subprocess.run(cmd[:1] + ["-fopenmp"] + cmd[1:], check=True, capture_output=True,
-                               text=True)
-            except subprocess.CalledProcessError:
-                subprocess.run(cmd, check=True, capture_output=True, text=True)
+            base = [cxx, "-O3", "-fno-math-errno", "-fPIC", "-shared", "-std=c++11", "-o", tmp, src]
+            # best first: this CPU's instruction set and OpenMP; then plainer builds
+            for extra in (["-march=native", "-fopenmp"], ["-fopenmp"], []):
+                r = subprocess.run(base[:1] + extra + base[1:], capture_output=True, text=True)
+                if r.returncode == 0:
+                    break
+            else:
+                raise subprocess.CalledProcessError(r.returncode, base, r.stdout, r.stderr)
             os.replace(tmp, lib_path)  # atomic: parallel runs never load a half-written file
         lib = ctypes.CDLL(lib_path)
     except (OSError, subprocess.CalledProcessError) as e:

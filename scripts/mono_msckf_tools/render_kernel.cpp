@@ -28,9 +28,24 @@ inline float gauss(uint64_t seed, uint64_t idx) {
   return (s * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
 }
 
+// floor without a libm call (the kernel calls it 6 times per pixel)
+inline int ifloor(float x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i) ? 1 : 0);
+}
+
+// log2 to ~0.01 (enough to pick a mip level): exponent bits + a quadratic on the mantissa
+inline float fast_log2(float x) {
+  union { float f; uint32_t i; } u = {x};
+  const float e = static_cast<float>(static_cast<int>((u.i >> 23) & 0xff) - 128);
+  u.i = (u.i & 0x007fffff) | 0x3f800000;  // mantissa in [1, 2)
+  const float m = u.f;
+  return e + (-0.34484843f * m + 2.02466578f) * m - 0.67487759f;
+}
+
 inline float bilinear(const uint8_t* atlas, int atlas_w, float x, float y) {
-  const int x0 = static_cast<int>(std::floor(x));
-  const int y0 = static_cast<int>(std::floor(y));
+  const int x0 = ifloor(x);
+  const int y0 = ifloor(y);
   const float fx = x - x0, fy = y - y0;
   const uint8_t* p = atlas + static_cast<long>(y0) * atlas_w + x0;
   const float a = p[0] + fx * (p[1] - p[0]);
@@ -38,7 +53,9 @@ inline float bilinear(const uint8_t* atlas, int atlas_w, float x, float y) {
   return a + fy * (b - a);
 }
 
-inline float wrapf(float c, float size) { return c - size * std::floor(c / size); }
+inline float wrapf(float c, float size, float inv_size) {
+  return c - size * static_cast<float>(ifloor(c * inv_size));
+}
 
 }  // namespace
 
@@ -52,7 +69,7 @@ extern "C" int mono_msckf_render(
     float global_gain, float noise_sigma, uint64_t noise_seed, float* t_out, int16_t* sid_out,
     uint8_t* out) {
   const double ox = o[0], oy = o[1], oz = o[2];
-#pragma omp parallel for schedule(dynamic, 8)
+#pragma omp parallel for schedule(dynamic, 8) if (h * w > 100000)
   for (int r = 0; r < h; ++r) {
     for (int c = 0; c < w; ++c) {
       const long i = static_cast<long>(r) * w + c;
@@ -98,9 +115,10 @@ extern "C" int mono_msckf_render(
       const double cv = v * it + off_v[sid];
       const float cosv = static_cast<float>(std::fabs(d[axis])) / ray_norm[i];
       const float foot = static_cast<float>(t) * ray_norm[i] * alpha[i] /
-                         std::sqrt(cosv > 0.03f ? cosv : 0.03f);
-      float lod = std::log2(std::fmax(foot * it, 1e-6f)) + lod_bias;
-      int l0 = static_cast<int>(std::floor(lod));
+                         std::sqrt(cosv > 0.03f ? cosv : 0.03f);  // sqrtss, no libm call
+      const float ratio = foot * it;
+      float lod = fast_log2(ratio > 1e-6f ? ratio : 1e-6f) + lod_bias;
+      int l0 = ifloor(lod);
       if (l0 < 0) l0 = 0;
       if (l0 > n_levels - 2) l0 = n_levels - 2;
       float frac = lod - l0;
@@ -109,10 +127,11 @@ extern "C" int mono_msckf_render(
       float val = 0;
       for (int k = 0; k < 2; ++k) {
         const int lv = l0 + k;
-        const float s = std::ldexp(1.0f, -lv);
+        const float s = 1.0f / static_cast<float>(1 << lv);
         const float size = static_cast<float>(tile_size >> lv);
-        const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu * s), size) - 0.5f;
-        const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv * s), size) - 0.5f;
+        const float inv_size = 1.0f / size;
+        const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu) * s, size, inv_size) - 0.5f;
+        const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv) * s, size, inv_size) - 0.5f;
         const float sample = bilinear(atlas, atlas_w, mx, my);
         val = k == 0 ? sample : val + frac * (sample - val);
       }

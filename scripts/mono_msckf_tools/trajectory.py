@@ -6,6 +6,8 @@ computed here (first derivative of the rotation, second of the position) are the
 derivatives of the poses the renderer uses. The splines are least-squares fits to samples: of a
 EuRoC ground-truth CSV (real flights) or of a built-in analytic motion.
 """
+import os
+
 import numpy as np
 from scipy.interpolate import make_lsq_spline
 
@@ -87,6 +89,9 @@ def read_euroc_groundtruth(path):
     """(t_ns int64 array, p (N,3), q (N,4) w first) of a EuRoC state_groundtruth CSV.
     Raises InputError naming the file and line on malformed rows, non-increasing times, gaps."""
     rows, lines = [], []
+    if not os.path.isfile(path):
+        raise InputError(path, None, "no such file, and not a built-in trajectory (built-ins: "
+                         f"{', '.join(BUILTIN_NAMES)})")
     with open(path, "r") as f:
         for lineno, raw in enumerate(f, 1):
             s = raw.strip()
