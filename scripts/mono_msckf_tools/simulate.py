@@ -18,9 +18,9 @@ from .bag import BagWriter, TimeOrderedBag
 from .camera import CameraModel, load_camera_yaml
 from .errors import InputError
 from .imu import ImuOptions, synthesize_imu
-from .render import FastRenderer
+from .render import FastRenderer, _kernel_build_dir
 from .scene import build_scene
-from .textures import TextureAtlas, make_tiles
+from .textures import cached_atlas
 from .trajectory import BUILTIN_NAMES, make_trajectory
 
 
@@ -49,6 +49,8 @@ def parse_args(argv):
                    help="exposure time for motion blur (0 = off; costs 5 renders per frame)")
     p.add_argument("--brightness-var", type=float, default=0.0,
                    help="relative amplitude of slow global brightness changes (e.g. 0.1)")
+    p.add_argument("--texture-size", type=int, default=2048, choices=(256, 512, 1024, 2048),
+                   help="texture tile size in texels (smaller: faster start, coarser detail)")
     p.add_argument("--knot-spacing", type=float, default=0.1, help="trajectory spline knot spacing (s)")
     p.add_argument("--no-bag", action="store_true", help="write the ASL folder only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -63,13 +65,17 @@ def camera_pose(traj, camera, t):
     return Rwb @ T[:3, :3], pwb + Rwb @ T[:3, 3]
 
 
-def build_world(traj, camera, seed, image_noise):
+N_TILES = 10
+
+
+def build_world(traj, camera, seed, image_noise, texture_size=2048):
     rng_scene = np.random.default_rng([seed, 1])
     ts = np.linspace(traj.t_begin_s, traj.t_end_s, 4000)
     _, p_cam = camera_pose(traj, camera, ts)
-    tiles = make_tiles(np.random.default_rng([seed, 2]), n_tiles=10)
-    atlas = TextureAtlas(tiles)
-    scene = build_scene(np.vstack([traj.position(ts), p_cam]), rng_scene, len(tiles))
+    atlas = cached_atlas(seed, N_TILES, texture_size, _kernel_build_dir())
+    # texel size follows the tile size so that a wall looks the same whatever the tile size
+    scene = build_scene(np.vstack([traj.position(ts), p_cam]), rng_scene, N_TILES,
+                        texel_scale=2048.0 / texture_size)
     renderer = FastRenderer(camera, scene, atlas, image_noise=image_noise)
     return scene, renderer
 
@@ -84,7 +90,7 @@ def run(args):
     err = imu_opts.validate()
     if err:
         raise InputError(None, None, err)
-    scene, renderer = build_world(traj, camera, args.seed, args.image_noise)
+    scene, renderer = build_world(traj, camera, args.seed, args.image_noise, args.texture_size)
 
     # time grids: IMU at 200 Hz from t = 0, camera at its rate on the same clock
     n_imu = int(np.floor(traj.t_end_s * imu_opts.rate_hz + 1e-9)) + 1
@@ -110,7 +116,8 @@ def run(args):
     blur_s = max(0.0, args.motion_blur_ms) * 1e-3
     n_sub = 5 if blur_s > 0 else 1
     phase = np.random.default_rng([args.seed, 4]).uniform(0, 2 * np.pi)
-    png_params = [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    png_params = [cv2.IMWRITE_PNG_COMPRESSION, 1,
+                  cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]  # 2.5x faster, smaller
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=2)
     pending = []
     try:

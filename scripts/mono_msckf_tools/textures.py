@@ -51,8 +51,10 @@ def pink_noise(rng, size, beta=1.0):
 
 
 def dead_leaves(rng, size, n_shapes=14000, r_min=2.0, r_max=None):
-    """Occluding shapes with radii ~ r^-3 (scale invariant), drawn back to front."""
+    """Occluding shapes with radii ~ r^-3 (scale invariant), drawn back to front; n_shapes is
+    for a 1024 tile and scales with the area."""
     r_max = r_max or size / 5
+    n_shapes = int(n_shapes * (size / 1024.0) ** 2)
     img = np.full((size, size), float(rng.uniform(60, 200)), np.float32)
     u = rng.random(n_shapes)
     # inverse CDF of p(r) ~ r^-3 on [r_min, r_max]
@@ -135,8 +137,43 @@ def make_tiles(rng, n_tiles=10, size=1024, frames=None):
     return tiles
 
 
+def cached_atlas(seed, n_tiles, size, cache_dir):
+    """TextureAtlas of make_tiles(seed), stored in cache_dir (tiles take ~20 s to make at 2048)."""
+    import hashlib
+    with open(os.path.abspath(__file__), "rb") as f:
+        code = hashlib.sha1(f.read()).hexdigest()[:10]
+    frames = load_real_frames()
+    path = os.path.join(cache_dir, f"atlas_s{seed}_n{n_tiles}_t{size}_{'r' if frames else 'n'}_{code}.npz")
+    if os.path.exists(path):
+        try:
+            with np.load(path) as z:
+                return TextureAtlas.from_arrays(z)
+        except (OSError, ValueError, KeyError):
+            pass  # unreadable cache: rebuild
+    tiles = make_tiles(np.random.default_rng([seed, 2]), n_tiles=n_tiles, size=size, frames=frames)
+    atlas = TextureAtlas(tiles)
+    try:
+        os.makedirs(cache_dir, exist_ok=True)
+        tmp = f"{path}.{os.getpid()}.tmp.npz"
+        np.savez(tmp, atlas=atlas.atlas, tile_x=atlas.tile_x, tile_y=atlas.tile_y,
+                 size=atlas.size, n_levels=atlas.n_levels)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # no cache, fine
+    return atlas
+
+
 class TextureAtlas:
     """All mip levels of all tiles in one uint8 image, with lookup tables of tile origins."""
+
+    @staticmethod
+    def from_arrays(z):
+        a = TextureAtlas.__new__(TextureAtlas)
+        a.atlas, a.tile_x, a.tile_y = z["atlas"], z["tile_x"], z["tile_y"]
+        a.size, a.n_levels = int(z["size"]), int(z["n_levels"])
+        a.level_scale = (0.5 ** np.arange(a.n_levels)).astype(np.float32)
+        a.level_size = (a.size * a.level_scale).astype(np.float32)
+        return a
 
     def __init__(self, tiles):
         n = len(tiles)

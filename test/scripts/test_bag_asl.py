@@ -21,7 +21,7 @@ TS = get_typestore(Stores.ROS1_NOETIC)
 def sim_seq(tmp_path_factory, small_camera):
     out = tmp_path_factory.mktemp("bagseq") / "seq"
     r = run_tool("simulate", "--trajectory", "circle_yaw", "--out", out, "--duration", 3,
-                 "--still", 1, "--camera", small_camera, "--seed", 7, "--no-progress")
+                 "--still", 1, "--camera", small_camera, "--seed", 7, "--texture-size", 512, "--no-progress")
     assert "data.bag" in r.stdout
     return out
 
@@ -127,7 +127,7 @@ def test_euroc_to_bag_gives_the_same_messages(sim_seq, tmp_path):
 def test_simulation_is_deterministic(sim_seq, tmp_path, small_camera):
     out = tmp_path / "again"
     run_tool("simulate", "--trajectory", "circle_yaw", "--out", out, "--duration", 3,
-             "--still", 1, "--camera", small_camera, "--seed", 7, "--no-progress", "--no-bag")
+             "--still", 1, "--camera", small_camera, "--seed", 7, "--texture-size", 512, "--no-progress", "--no-bag")
     for rel in ("mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv", "mav0/cam0/data.csv"):
         assert (sim_seq / rel).read_bytes() == (out / rel).read_bytes(), rel
     names = sorted(os.listdir(out / "mav0/cam0/data"))

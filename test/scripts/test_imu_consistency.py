@@ -40,7 +40,7 @@ def test_noise_free_imu_integrates_to_groundtruth(tmp_path, shared_data, small_c
            if trajectory.startswith("V") else trajectory)
     out = tmp_path / "seq"
     run_tool("simulate", "--trajectory", src, "--out", out, "--duration", 30, "--still", 3,
-             "--no-noise", "--camera", small_camera, "--no-bag", "--no-progress")
+             "--no-noise", "--camera", small_camera, "--texture-size", 256, "--no-bag", "--no-progress")
     imu = np.loadtxt(out / "mav0/imu0/data.csv", delimiter=",", comments="#")
     gt = np.loadtxt(out / "mav0/state_groundtruth_estimate0/data.csv", delimiter=",", comments="#")
     assert np.array_equal(imu[:, 0], gt[:, 0]), "IMU and ground truth share the 200 Hz clock"
