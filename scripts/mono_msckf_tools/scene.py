@@ -53,11 +53,11 @@ def build_scene(positions, rng, n_textures, clearance_m=0.7, texel_scale=1.0):
     if hall:
         half = np.maximum([15.0, 10.0], 0.5 * ext[:2] + 3.0)
         height = max(10.0, pmax[2] + 3.0)
-        texel, n_obj, kind = 0.005 * texel_scale, 30, "hall"
+        texel, n_obj, kind = 0.005 * texel_scale, 40, "hall"
     else:
         half = np.maximum([4.0, 4.0], 0.5 * ext[:2] + 1.8)
         height = max(4.0, pmax[2] + 1.2)
-        texel, n_obj, kind = 0.002 * texel_scale, 14, "room"
+        texel, n_obj, kind = 0.002 * texel_scale, 24, "room"
     floor = min(0.0, pmin[2] - 0.6)
     room_min = np.array([center[0] - half[0], center[1] - half[1], floor])
     room_max = np.array([center[0] + half[0], center[1] + half[1], floor + height])
