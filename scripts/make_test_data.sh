@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
     --only) only="$2"; shift 2 ;;
     --force) force=1; shift ;;
     --ci-only) ci_only=1; shift ;;
-    -h|--help) sed -n 2,12p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,11p "$0"; exit 0 ;;
     *) echo "make_test_data.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done

@@ -36,11 +36,12 @@ class ImuOptions:
         return ""
 
 
-def vibration_signal(t, rng, std, n_lines=5):
+def vibration_signal(t, rng, std, n_lines=5, norm_mask=None):
     """Zero-mean rotor-like vibration (N,3): sinusoids of 50-200 Hz rotor harmonics (aliased by
     the 200 Hz sampling, as in a real IMU), slowly amplitude-modulated, plus broadband noise;
-    scaled to the per-axis std."""
+    scaled to the per-axis std over norm_mask (default: all samples)."""
     out = np.zeros((len(t), 3))
+    m = np.ones(len(t), bool) if norm_mask is None or not np.any(norm_mask) else norm_mask
     for a in range(3):
         sig = np.zeros(len(t))
         for _ in range(n_lines):
@@ -48,9 +49,9 @@ def vibration_signal(t, rng, std, n_lines=5):
             ph = rng.uniform(0, 2 * np.pi)
             mod = 1.0 + 0.3 * np.sin(2 * np.pi * rng.uniform(0.2, 1.0) * t + rng.uniform(0, 6.3))
             sig += rng.uniform(0.5, 1.0) * mod * np.sin(2 * np.pi * f * t + ph)
-        sig /= sig.std() + 1e-12
-        sig = 0.85 * sig + 0.53 * rng.standard_normal(len(t))  # unit variance overall
-        out[:, a] = std[a] * sig
+        sig /= sig[m].std() + 1e-12
+        sig = 0.85 * sig + 0.53 * rng.standard_normal(len(t))  # ~unit variance overall
+        out[:, a] = std[a] * sig / (sig[m].std() + 1e-12)
     return out
 
 
@@ -80,8 +81,9 @@ def synthesize_imu(traj, t_s, options, rng, still_s):
     vib_a = np.zeros((n, 3))
     vib_g = np.zeros((n, 3))
     if options.noise and options.vibration != "off":
-        vib_a = vibration_signal(t_s, rng, options.vib_accel_std)
-        vib_g = vibration_signal(t_s, rng, options.vib_gyro_std)
+        mask = (t_s < still_s) if options.vibration == "still" else None
+        vib_a = vibration_signal(t_s, rng, options.vib_accel_std, norm_mask=mask)
+        vib_g = vibration_signal(t_s, rng, options.vib_gyro_std, norm_mask=mask)
         if options.vibration == "still":
             # full strength while still, fading out over 0.5 s as the motion starts
             x = np.clip((t_s - still_s) / 0.5, 0.0, 1.0)
