@@ -9,6 +9,7 @@
 // Gaussian image noise (counter-based hash, deterministic per seed and pixel).
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace {
 
@@ -71,41 +72,57 @@ extern "C" int mono_msckf_render(
   const double ox = o[0], oy = o[1], oz = o[2];
 #pragma omp parallel for schedule(dynamic, 8) if (h * w > 100000)
   for (int r = 0; r < h; ++r) {
+    // Pass 1 over the row: world ray, its inverse, and the room exit (the camera is inside).
+    std::vector<double> dir(3 * w), inv(3 * w), tbest(w);
+    std::vector<int> sidv(w);
     for (int c = 0; c < w; ++c) {
-      const long i = static_cast<long>(r) * w + c;
-      const float* ray = rays + 3 * i;
-      const double d[3] = {R[0] * ray[0] + R[1] * ray[1] + R[2] * ray[2],
-                           R[3] * ray[0] + R[4] * ray[1] + R[5] * ray[2],
-                           R[6] * ray[0] + R[7] * ray[1] + R[8] * ray[2]};
-      const double inv[3] = {1.0 / d[0], 1.0 / d[1], 1.0 / d[2]};
+      const float* ray = rays + 3 * (static_cast<long>(r) * w + c);
+      double* d = &dir[3 * c];
+      double* iv = &inv[3 * c];
+      d[0] = R[0] * ray[0] + R[1] * ray[1] + R[2] * ray[2];
+      d[1] = R[3] * ray[0] + R[4] * ray[1] + R[5] * ray[2];
+      d[2] = R[6] * ray[0] + R[7] * ray[1] + R[8] * ray[2];
       double t = 1e30;
       int sid = 0;
       for (int a = 0; a < 3; ++a) {
+        iv[a] = d[a] != 0.0 ? 1.0 / d[a] : 1e300;
         if (d[a] == 0.0) continue;
-        const double ta = ((d[a] > 0 ? room_max[a] : room_min[a]) - o[a]) * inv[a];
+        const double ta = ((d[a] > 0 ? room_max[a] : room_min[a]) - o[a]) * iv[a];
         if (ta < t) { t = ta; sid = 2 * a + (d[a] > 0 ? 1 : 0); }
       }
-      for (int b = 0; b < n_boxes; ++b) {
-        const int* rect = box_rect + 4 * b;  // r0, r1, c0, c1
-        if (r < rect[0] || r >= rect[1] || c < rect[2] || c >= rect[3]) continue;
-        double tn = -1e30, tf = 1e30;
+      tbest[c] = t;
+      sidv[c] = sid;
+    }
+    // Pass 2: each box whose projected window covers this row, over its columns only.
+    for (int b = 0; b < n_boxes; ++b) {
+      const int* rect = box_rect + 4 * b;  // r0, r1, c0, c1
+      if (r < rect[0] || r >= rect[1]) continue;
+      const double lo[3] = {box_min[3 * b] - ox, box_min[3 * b + 1] - oy, box_min[3 * b + 2] - oz};
+      const double hi[3] = {box_max[3 * b] - ox, box_max[3 * b + 1] - oy, box_max[3 * b + 2] - oz};
+      const int c1 = rect[3] < w ? rect[3] : w;
+      for (int c = rect[2] > 0 ? rect[2] : 0; c < c1; ++c) {
+        const double* iv = &inv[3 * c];
+        double tn = -1e30, tf = tbest[c];
         int an = 0;
         for (int a = 0; a < 3; ++a) {
-          const double lo = box_min[3 * b + a] - o[a], hi = box_max[3 * b + a] - o[a];
-          if (d[a] == 0.0) {
-            if (lo > 0 || hi < 0) { tn = 1e30; break; }
-            continue;
-          }
-          double t1 = lo * inv[a], t2 = hi * inv[a];
-          if (t1 > t2) { const double s = t1; t1 = t2; t2 = s; }
+          double t1 = lo[a] * iv[a], t2 = hi[a] * iv[a];
+          if (t1 > t2) { const double sw = t1; t1 = t2; t2 = sw; }
           if (t1 > tn) { tn = t1; an = a; }
           if (t2 < tf) tf = t2;
         }
-        if (tn <= tf && tn > 0 && tn < t) {
-          t = tn;
-          sid = 6 * (b + 1) + 2 * an + (d[an] < 0 ? 1 : 0);
+        // entry before the exit, in front of the camera, closer than what was hit so far
+        if (tn <= tf && tn > 0 && tn < tbest[c]) {
+          tbest[c] = tn;
+          sidv[c] = 6 * (b + 1) + 2 * an + (dir[3 * c + an] < 0 ? 1 : 0);
         }
       }
+    }
+    // Pass 3: texture coordinates, mip level, trilinear lookup, shading.
+    for (int c = 0; c < w; ++c) {
+      const long i = static_cast<long>(r) * w + c;
+      const double* d = &dir[3 * c];
+      const double t = tbest[c];
+      const int sid = sidv[c];
       const int axis = (sid % 6) / 2;
       const double X = ox + t * d[0], Y = oy + t * d[1], Z = oz + t * d[2];
       const double u = axis == 0 ? Y : X;
@@ -125,7 +142,10 @@ extern "C" int mono_msckf_render(
       frac = frac < 0 ? 0 : (frac > 1 ? 1 : frac);
       const int tx = tex_id[sid];
       float val = 0;
-      for (int k = 0; k < 2; ++k) {
+      // one lookup where the blend weight is (nearly) 0 or 1, e.g. wherever texels are magnified
+      const int k_first = frac >= 0.996f ? 1 : 0;
+      const int k_end = frac <= 0.004f ? 1 : 2;
+      for (int k = k_first; k < k_end; ++k) {
         const int lv = l0 + k;
         const float s = 1.0f / static_cast<float>(1 << lv);
         const float size = static_cast<float>(tile_size >> lv);
@@ -133,7 +153,7 @@ extern "C" int mono_msckf_render(
         const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu) * s, size, inv_size) - 0.5f;
         const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv) * s, size, inv_size) - 0.5f;
         const float sample = bilinear(atlas, atlas_w, mx, my);
-        val = k == 0 ? sample : val + frac * (sample - val);
+        val = (k == k_first) ? sample : val + frac * (sample - val);
       }
       float g = val * surf_gain[sid] * vignette[i] * global_gain;
       if (noise_sigma > 0) g += noise_sigma * gauss(noise_seed, static_cast<uint64_t>(i));
