@@ -121,7 +121,8 @@ extern "C" int mono_msckf_render(
     for (int c = 0; c < w; ++c) {
       const long i = static_cast<long>(r) * w + c;
       const double* d = &dir[3 * c];
-      const double t = tbest[c];
+      // the room bounds every ray; anything else is a degenerate pose: keep coordinates bounded
+      const double t = (tbest[c] > 0.0 && tbest[c] < 1e6) ? tbest[c] : 1.0;
       const int sid = sidv[c];
       const int axis = (sid % 6) / 2;
       const double X = ox + t * d[0], Y = oy + t * d[1], Z = oz + t * d[2];
