@@ -20,6 +20,8 @@ class Scene:
         texel = np.full(n, texel_m, np.float64)
         texel[ROOM_FACES:] = texel_m * rng.uniform(0.55, 0.9, n - ROOM_FACES)
         texel[:ROOM_FACES] *= rng.uniform(0.9, 1.3, ROOM_FACES)
+        if kind == "hall":
+            texel[4] *= 0.4  # the floor is seen from ~0.5 m at take-off: keep it sharp there
         self.inv_texel = (1.0 / texel).astype(np.float32)
         self.off_u = rng.uniform(0, 4096, n).astype(np.float32)
         self.off_v = rng.uniform(0, 4096, n).astype(np.float32)
