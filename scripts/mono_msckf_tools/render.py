@@ -230,8 +230,8 @@ class FastRenderer(Renderer):
         sc, at = self.scene, self.atlas
         self._c = dict(
             rays=np.ascontiguousarray(self.rays, np.float32),
-            ray_norm=np.ascontiguousarray(self.ray_norm, np.float32),
-            alpha=np.ascontiguousarray(self.alpha, np.float32),
+            inv_ray_norm=np.ascontiguousarray(1.0 / self.ray_norm, np.float32),
+            foot_scale=np.ascontiguousarray(self.ray_norm * self.alpha, np.float32),
             vignette=np.ascontiguousarray(self.vignette, np.float32),
             room_min=np.ascontiguousarray(sc.room_min, np.float64),
             room_max=np.ascontiguousarray(sc.room_max, np.float64),
@@ -269,8 +269,8 @@ class FastRenderer(Renderer):
         sid_out = np.empty((h, w), np.int16) if want_geometry else None
         at = self.atlas
         self.lib.mono_msckf_render(
-            h, w, _ptr(c["rays"], ctypes.c_float), _ptr(c["ray_norm"], ctypes.c_float),
-            _ptr(c["alpha"], ctypes.c_float), _ptr(c["vignette"], ctypes.c_float),
+            h, w, _ptr(c["rays"], ctypes.c_float), _ptr(c["inv_ray_norm"], ctypes.c_float),
+            _ptr(c["foot_scale"], ctypes.c_float), _ptr(c["vignette"], ctypes.c_float),
             _ptr(R, ctypes.c_double), _ptr(o, ctypes.c_double), _ptr(c["room_min"], ctypes.c_double),
             _ptr(c["room_max"], ctypes.c_double), len(self.box_corners),
             _ptr(c["box_min"], ctypes.c_double), _ptr(c["box_max"], ctypes.c_double),

@@ -61,7 +61,7 @@ inline float wrapf(float c, float size, float inv_size) {
 }  // namespace
 
 extern "C" int mono_msckf_render(
-    int h, int w, const float* rays, const float* ray_norm, const float* alpha,
+    int h, int w, const float* rays, const float* inv_ray_norm, const float* foot_scale,
     const float* vignette, const double* R, const double* o, const double* room_min,
     const double* room_max, int n_boxes, const double* box_min, const double* box_max,
     const int* box_rect, const int* tex_id, const float* inv_texel, const float* off_u,
@@ -70,6 +70,14 @@ extern "C" int mono_msckf_render(
     float global_gain, float noise_sigma, uint64_t noise_seed, float* t_out, int16_t* sid_out,
     uint8_t* out) {
   const double ox = o[0], oy = o[1], oz = o[2];
+  // per-level constants (no divisions in the pixel loop)
+  float lv_scale[32], lv_size[32], lv_inv_size[32];
+  if (n_levels > 32 || n_levels < 2) return -1;
+  for (int l = 0; l < n_levels; ++l) {
+    lv_scale[l] = 1.0f / static_cast<float>(1 << l);
+    lv_size[l] = static_cast<float>(tile_size >> l);
+    lv_inv_size[l] = 1.0f / lv_size[l];
+  }
 #pragma omp parallel for schedule(dynamic, 8) if (h * w > 100000)
   for (int r = 0; r < h; ++r) {
     // Pass 1 over the row: world ray, its inverse, and the room exit (the camera is inside).
@@ -131,8 +139,9 @@ extern "C" int mono_msckf_render(
       const float it = inv_texel[sid];
       const double cu = u * it + off_u[sid];
       const double cv = v * it + off_v[sid];
-      const float cosv = static_cast<float>(std::fabs(d[axis])) / ray_norm[i];
-      const float foot = static_cast<float>(t) * ray_norm[i] * alpha[i] /
+      // footprint = distance * pixel angle / sqrt(cos incidence); foot_scale = |ray| * angle
+      const float cosv = static_cast<float>(std::fabs(d[axis])) * inv_ray_norm[i];
+      const float foot = static_cast<float>(t) * foot_scale[i] /
                          std::sqrt(cosv > 0.03f ? cosv : 0.03f);  // sqrtss, no libm call
       const float ratio = foot * it;
       float lod = fast_log2(ratio > 1e-6f ? ratio : 1e-6f) + lod_bias;
@@ -148,9 +157,9 @@ extern "C" int mono_msckf_render(
       const int k_end = frac <= 0.004f ? 1 : 2;
       for (int k = k_first; k < k_end; ++k) {
         const int lv = l0 + k;
-        const float s = 1.0f / static_cast<float>(1 << lv);
-        const float size = static_cast<float>(tile_size >> lv);
-        const float inv_size = 1.0f / size;
+        const float s = lv_scale[lv];
+        const float size = lv_size[lv];
+        const float inv_size = lv_inv_size[lv];
         const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu) * s, size, inv_size) - 0.5f;
         const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv) * s, size, inv_size) - 0.5f;
         const float sample = bilinear(atlas, atlas_w, mx, my);
