@@ -14,6 +14,7 @@
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/filter/window.h"
+#include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/init/static_init.h"
 
 namespace mono_msckf {
@@ -248,6 +249,11 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   out->timings.augment_ms = msSince(t0);
 
   updateWithTracks(out);
+  if (frameLooksStill(f, opt.zupt)) {
+    t0 = Clock::now();
+    out->zupt_applied = zeroVelocityUpdate(opt.zupt, chi2, &state) == ZuptResult::kApplied;
+    out->timings.update_ms += msSince(t0);
+  }
 
   t0 = Clock::now();
   for (int k = selectCloneToRemove(state, opt); k >= 0; k = selectCloneToRemove(state, opt)) {

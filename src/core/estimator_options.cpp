@@ -58,6 +58,10 @@ std::string EstimatorOptions::validate() const {
   if (!pos(init_bg_std_rad_s)) return "init_bg_std_rad_s must be > 0";
   if (!pos(init_ba_std_m_s2)) return "init_ba_std_m_s2 must be > 0";
   if (!pos(waiting_log_period_s)) return "waiting_log_period_s must be > 0";
+  if (!pos(zupt.max_displacement_px)) return "zupt_max_displacement_px must be > 0";
+  if (zupt.min_tracked_features < 1) return "zupt_min_tracked_features must be >= 1";
+  if (!pos(zupt.velocity_std_m_s)) return "zupt_velocity_std_m_s must be > 0";
+  if (!pos(zupt.chi2_multiplier)) return "zupt_chi2_multiplier must be > 0";
   if (max_pending_frames < 1) return "max_pending_frames must be >= 1";
   if (!pos(max_frame_imu_wait_s)) return "max_frame_imu_wait_s must be > 0";
   if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
@@ -98,6 +102,9 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  init std: roll_pitch_rad " << init_roll_pitch_std_rad << " yaw_rad " << init_yaw_std_rad << " pos_m "
      << init_pos_std_m << " vel_m_s " << init_vel_std_m_s << " bg_rad_s " << init_bg_std_rad_s << " ba_m_s2 "
      << init_ba_std_m_s2 << "\n"
+     << "  zupt: enabled " << zupt.enabled << " max_displacement_px " << zupt.max_displacement_px
+     << " min_tracked_features " << zupt.min_tracked_features << " velocity_std_m_s " << zupt.velocity_std_m_s
+     << " chi2_multiplier " << zupt.chi2_multiplier << "\n"
      << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
      << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
      << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s

@@ -52,6 +52,7 @@ struct EstimatorOutput {
   int rejected_triangulation = 0;                   // of those: triangulation failed (any reason)
   int rejected_parallax = 0;                        //   of which: parallax too small
   int rejected_gate = 0;                            // triangulated but failed the chi-square gate
+  bool zupt_applied = false;                        // a still scene pinned the velocity to zero
 };
 
 // The back-end: static initialization, then MSCKF propagation / augmentation / update / pruning.

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
 
 namespace mono_msckf {
@@ -71,6 +72,10 @@ struct EstimatorOptions {
   double init_bg_std_rad_s = 0.005;
   double init_ba_std_m_s2 = 0.1;
   double waiting_log_period_s = 2.0;            // throttle of the "waiting for still scene" message
+
+  // --- Zero-velocity update while the scene is still (filter/zero_velocity.h) -------------------
+  ZeroVelocityOptions zupt;                     // enabled, max_displacement_px 0.5, min_tracked 20,
+                                                //   velocity_std_m_s 0.01, chi2_multiplier 1
 
   // --- Frame queue (IMU arriving after the image) -----------------------------------------------
   std::size_t max_pending_frames = 10;          // frames waiting for their IMU; oldest dropped beyond

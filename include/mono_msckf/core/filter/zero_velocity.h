@@ -1,0 +1,34 @@
+// Zero-velocity update (ZUPT) while the images show a still scene.
+//
+// Why: after a static initialization the platform often stays still for a while (the EuRoC
+// starts, a robot waiting). With no parallax no feature can be triangulated, so nothing corrects
+// the IMU and an unknown accelerometer bias of 0.1 m/s^2 drifts the position by 0.5 m in 3 s.
+// A still scene says the velocity is zero: v = 0 is a 3-row measurement H = [0 I 0 ...] on dv,
+// with a small noise for the rotor vibration. A chi-square gate refuses it when the filter is
+// confident that it moves (a slow pass in front of far walls can look still in the image).
+#pragma once
+
+#include "mono_msckf/core/filter/chi2.h"
+#include "mono_msckf/core/filter/state.h"
+#include "mono_msckf/core/frontend/feature_frame.h"
+
+namespace mono_msckf {
+
+struct ZeroVelocityOptions {
+  bool enabled = true;
+  double max_displacement_px = 0.5;   // largest tracked-feature motion between frames to call it still
+  int min_tracked_features = 20;      // fewer: the image cannot tell
+  double velocity_std_m_s = 0.01;     // measurement noise of v = 0 (vibration, KLT noise)
+  double chi2_multiplier = 1.0;       // gate: v' S^-1 v < multiplier * chi2_0.95(3)
+};
+
+enum class ZuptResult { kNotStill, kApplied, kRejectedByGate, kFailed };
+const char* toString(ZuptResult r);
+
+// True when the frame shows a still scene by the options' thresholds.
+bool frameLooksStill(const FeatureFrame& f, const ZeroVelocityOptions& o);
+
+// Applies v = 0 to the IMU velocity (and, through the covariance, to everything correlated).
+ZuptResult zeroVelocityUpdate(const ZeroVelocityOptions& o, const Chi2Table& chi2, FilterState* s);
+
+}  // namespace mono_msckf
