@@ -8,6 +8,6 @@ ln -sfn "$MONO_MSCKF_ROOT" "$MONO_MSCKF_WS/src/mono_msckf"
 cd "$MONO_MSCKF_WS"
 jobs="${MONO_MSCKF_JOBS:-$(nproc)}"
 log "building in $MONO_MSCKF_WS ($jobs jobs)"
-catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release "$@" -- -j"$jobs" \
+catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release "$@" -j"$jobs" \
   > "$MONO_MSCKF_BUILD/build.log" 2>&1 || { tail -n 60 "$MONO_MSCKF_BUILD/build.log"; log "build FAILED (full log: build/build.log)"; exit 1; }
 log "build ok"

@@ -1,4 +1,6 @@
 # One tracked feature in one image (mirrors mono_msckf::FeatureObservation).
+# Named ImageFeature, not Feature, so the generated C++ type cannot clash with core types in the
+# same namespace (catkin generates messages into namespace mono_msckf).
 uint8 GATE_NEW=0                # detected in this frame, no gate decision yet
 uint8 GATE_INLIER=1             # ORB descriptor distance below the gate threshold
 uint8 GATE_AMBIGUOUS_INLIER=2   # accepted by the gate but with a distance close to the threshold

@@ -1,0 +1,31 @@
+// Options of the ROS adapters themselves (frames, queues, what to publish, how to treat time jumps).
+// Read from the same configuration as the algorithm options, under the "ros/" prefix.
+#pragma once
+
+#include <string>
+
+#include "mono_msckf/core/config/param_source.h"
+
+namespace mono_msckf {
+
+struct AdapterOptions {
+  std::string world_frame = "world";   // tf/odom parent frame (REP-105 'odom'-like, gravity-aligned, z up)
+  std::string imu_frame = "imu";       // body frame: odom child_frame_id
+  std::string camera_frame = "cam0";   // camera optical frame (z forward, x right, y down; REP-103 optical)
+  bool publish_tf = true;              // world->imu and imu->camera on /tf
+  bool publish_imu_rate_odom = false;  // also publish odom_imu_rate at every IMU sample (propagated state)
+  int max_path_length = 20000;         // poses kept in `path` (oldest dropped) [poses]
+  int imu_queue_size = 1000;           // subscriber queue [messages]: 5 s at 200 Hz, enough for 5x play
+  int image_queue_size = 20;           // subscriber queue [images]
+  int features_queue_size = 50;        // subscriber queue [feature frames]
+  double max_imu_wait_s = 0.5;         // a frame waits at most this long for IMU that covers its time [s]
+  double time_jump_reset_s = 0.5;      // a timestamp this far behind the newest one is a jump back: reset [s]
+  double diagnostics_period_s = 1.0;   // diagnostics publishing period [s]
+
+  std::string validate() const;
+};
+
+// Reads every ros/ key (all optional, defaults above), then validates; errors go to the reader.
+void readAdapterOptions(ParamReader* reader, AdapterOptions* out);
+
+}  // namespace mono_msckf

@@ -1,0 +1,53 @@
+# ROS adapters: both nodelets (one plugin library) and the offline runner. Included by the
+# top-level CMakeLists.txt in catkin mode, after catkin_package() and the core library.
+include_directories(${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include)
+
+# Shared by the nodelets and the offline runner: parameter source, conversions, adapter options,
+# the pipeline configuration and the offline data readers.
+set(MONO_MSCKF_ROS_COMMON_SOURCES
+  ${PROJECT_SOURCE_DIR}/src/ros/ros_param_source.cpp
+  ${PROJECT_SOURCE_DIR}/src/ros/adapter_options.cpp
+  ${PROJECT_SOURCE_DIR}/src/ros/conversions.cpp)
+
+# The adapters need the front-end and the estimator implementations (issues 3 and 4); until both
+# are in the tree only the messages and the common code are built.
+if(EXISTS ${PROJECT_SOURCE_DIR}/include/mono_msckf/core/frontend/frontend.h
+   AND EXISTS ${PROJECT_SOURCE_DIR}/include/mono_msckf/core/estimator_options.h)
+  set(MONO_MSCKF_HAVE_PIPELINE ON)
+else()
+  set(MONO_MSCKF_HAVE_PIPELINE OFF)
+  message(WARNING "mono_msckf: front-end or estimator headers missing: nodelets and offline runner not built")
+endif()
+
+if(MONO_MSCKF_HAVE_PIPELINE)
+  list(APPEND MONO_MSCKF_ROS_COMMON_SOURCES
+    ${PROJECT_SOURCE_DIR}/src/ros/image_source.cpp
+    ${PROJECT_SOURCE_DIR}/src/ros/trajectory_writer.cpp)
+endif()
+
+add_library(mono_msckf_ros_common STATIC ${MONO_MSCKF_ROS_COMMON_SOURCES})
+target_link_libraries(mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
+add_dependencies(mono_msckf_ros_common ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+
+if(MONO_MSCKF_HAVE_PIPELINE)
+  # Both nodelets in one plugin library (exported by nodelets.xml).
+  add_library(mono_msckf_nodelets
+    ${PROJECT_SOURCE_DIR}/src/ros/image_processor_nodelet.cpp
+    ${PROJECT_SOURCE_DIR}/src/ros/msckf_nodelet.cpp)
+  target_link_libraries(mono_msckf_nodelets mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
+  add_dependencies(mono_msckf_nodelets ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+
+  # Offline runner: bag or ASL folder in, trajectory and timing out, no roscore.
+  add_executable(offline ${PROJECT_SOURCE_DIR}/src/ros/offline_main.cpp)
+  target_link_libraries(offline mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
+  add_dependencies(offline ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+  set_target_properties(offline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MONO_MSCKF_BIN_DIR})
+
+  install(TARGETS mono_msckf_nodelets offline
+    LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endif()
+
+install(FILES ${PROJECT_SOURCE_DIR}/nodelets.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/rviz
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} OPTIONAL)
