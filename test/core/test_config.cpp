@@ -1,88 +1,132 @@
-// ParamSource / YAML reader / calibration parsing: the values that reach the filter are the values in
-// the file, and every bad parameter is reported by name.
+// Configuration: the values that reach the front-end and the filter are the values in the file, every
+// missing or invalid parameter is reported by name, and an ASL folder's own calibration wins.
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <fstream>
+#include <regex>
+#include <sstream>
 
-#include "mono_msckf/core/config/sensor_config.h"
+#include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/config/yaml_param_source.h"
 
 using namespace mono_msckf;
 
 namespace {
-YamlParamSource parse(const std::string& text) {
-  YamlNode root;
-  std::string err;
-  EXPECT_TRUE(parseYaml(text, &root, &err)) << err;
-  return YamlParamSource(root, "test.yaml");
+const std::string kConfig = std::string(MONO_MSCKF_SOURCE_DIR) + "/config/euroc.yaml";
+const std::string kAsl = std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s";
+
+std::string readFile(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
 }
-const std::string kEurocCam0 = std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s/mav0/cam0/sensor.yaml";
-const std::string kEurocImu0 = std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s/mav0/imu0/sensor.yaml";
+
+// Reads a config from text (as the offline runner reads the file) and returns the error text.
+std::string errorsOf(const std::string& text, PipelineConfig* cfg = nullptr) {
+  YamlParamSource src;
+  std::string err;
+  if (!YamlParamSource::fromText(text, "test.yaml", &src, &err)) return "parse: " + err;
+  ParamReader reader(src);
+  PipelineConfig local;
+  PipelineConfig* c = cfg ? cfg : &local;
+  readPipelineConfig(&reader, std::string(MONO_MSCKF_SOURCE_DIR) + "/config", c);
+  if (!reader.ok()) return reader.errorText();
+  return c->finalizeAndValidate();
+}
+
+// Every "key: value" leaf of the config with its full '/' path and its line index.
+std::vector<std::pair<std::string, std::size_t>> leafKeys(const std::string& text) {
+  std::vector<std::pair<std::string, std::size_t>> out;
+  std::vector<std::pair<int, std::string>> stack;  // (indent, key)
+  std::istringstream in(text);
+  std::string line;
+  std::size_t index = 0;
+  const std::regex entry(R"(^( *)([A-Za-z0-9_]+):(.*)$)");
+  for (; std::getline(in, line); ++index) {
+    std::smatch m;
+    if (!std::regex_match(line, m, entry)) continue;
+    const int indent = static_cast<int>(m[1].length());
+    while (!stack.empty() && stack.back().first >= indent) stack.pop_back();
+    std::string path;
+    for (const auto& s : stack) path += s.second + "/";
+    path += m[2].str();
+    std::string rest = m[3].str();
+    rest = rest.substr(0, rest.find('#'));
+    if (rest.find_first_not_of(' ') == std::string::npos) {
+      stack.emplace_back(indent, m[2].str());
+    } else {
+      out.emplace_back(path, index);
+    }
+  }
+  return out;
+}
+
+std::string withoutLine(const std::string& text, std::size_t index, std::size_t count = 1) {
+  std::istringstream in(text);
+  std::string line, out;
+  for (std::size_t i = 0; std::getline(in, line); ++i)
+    if (i < index || i >= index + count) out += line + "\n";
+  return out;
+}
+
+std::string replaced(const std::string& text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  std::string out = text;
+  out.replace(pos, from.size(), to);
+  return out;
+}
 }  // namespace
 
-TEST(Yaml, NestedMapsListsAndComments) {
-  auto src = parse(
-      "%YAML:1.0\n"
-      "# header comment\n"
-      "frontend:\n"
-      "  max_features: 150   # count\n"
-      "  quality: 1e-3\n"
-      "  name: \"a # not a comment\"\n"
-      "  on: true\n"
-      "  sub:\n"
-      "    list: [1, 2.5, -3]\n"
-      "matrix:\n"
-      "- [1, 0]\n"
-      "- [0, 1]\n"
-      "multi: [1, 2,\n"
-      "        3, 4]\n"
-      "items:\n"
-      "  - a\n"
-      "  - b\n");
-  int n = 0;
-  double q = 0;
-  std::string s, why;
-  bool b = false;
-  std::vector<double> l;
-  ASSERT_TRUE(src.getInt("frontend/max_features", &n, &why));
-  EXPECT_EQ(n, 150);
-  ASSERT_TRUE(src.getDouble("frontend/quality", &q, &why));
-  EXPECT_DOUBLE_EQ(q, 1e-3);
-  ASSERT_TRUE(src.getString("frontend/name", &s, &why));
-  EXPECT_EQ(s, "a # not a comment");
-  ASSERT_TRUE(src.getBool("frontend/on", &b, &why));
-  EXPECT_TRUE(b);
-  ASSERT_TRUE(src.getDoubleList("frontend/sub/list", &l, &why));
-  EXPECT_EQ(l, (std::vector<double>{1, 2.5, -3}));
-  ASSERT_TRUE(src.getDoubleList("matrix", &l, &why));
-  EXPECT_EQ(l, (std::vector<double>{1, 0, 0, 1}));
-  ASSERT_TRUE(src.getDoubleList("multi", &l, &why));
-  EXPECT_EQ(l, (std::vector<double>{1, 2, 3, 4}));
-  EXPECT_FALSE(src.has("frontend/absent"));
-  EXPECT_FALSE(src.getInt("frontend/quality", &n, &why));  // 1e-3 is not an integer
-  EXPECT_NE(why.find("integer"), std::string::npos);
-}
-
-TEST(Yaml, ErrorsNameTheLine) {
-  YamlNode root;
+TEST(YamlParamSource, TypedGettersAndStrictness) {
+  YamlParamSource src;
   std::string err;
-  EXPECT_FALSE(parseYaml("a: 1\n  b: 2\n", &root, &err));
-  EXPECT_NE(err.find("line 2"), std::string::npos) << err;
-  EXPECT_FALSE(parseYaml("a: [1, 2\n", &root, &err));
-  EXPECT_FALSE(parseYaml("a: 1\na: 2\n", &root, &err));
-  EXPECT_NE(err.find("duplicate"), std::string::npos) << err;
+  ASSERT_TRUE(YamlParamSource::fromText(
+      "a:\n  n: 150\n  x: 1.5e-3\n  f: 2.5\n  b: true\n  s: \"hello\"\n  l: [1, 2, 3]\n"
+      "  m:\n  - [1, 0]\n  - [0, 1]\n  cv:\n    rows: 1\n    cols: 2\n    data: [4, 5]\n",
+      "t.yaml", &src, &err))
+      << err;
+  int n = 0;
+  double x = 0;
+  bool b = false;
+  std::string s, why;
+  std::vector<double> l;
+  ASSERT_TRUE(src.getInt("a/n", &n, &why));
+  EXPECT_EQ(n, 150);
+  ASSERT_TRUE(src.getDouble("a/x", &x, &why));
+  EXPECT_DOUBLE_EQ(x, 1.5e-3);
+  ASSERT_TRUE(src.getDouble("a/n", &x, &why));  // an integer is a valid double
+  EXPECT_FALSE(src.getInt("a/f", &n, &why));     // 2.5 is not an integer
+  EXPECT_FALSE(src.getInt("a/x", &n, &why));
+  ASSERT_TRUE(src.getBool("a/b", &b, &why));
+  EXPECT_TRUE(b);
+  EXPECT_FALSE(src.getBool("a/n", &b, &why));
+  ASSERT_TRUE(src.getString("a/s", &s, &why));
+  EXPECT_EQ(s, "hello");
+  ASSERT_TRUE(src.getDoubleList("a/l", &l, &why));
+  EXPECT_EQ(l, (std::vector<double>{1, 2, 3}));
+  ASSERT_TRUE(src.getDoubleList("a/m", &l, &why));
+  EXPECT_EQ(l, (std::vector<double>{1, 0, 0, 1}));
+  ASSERT_TRUE(src.getDoubleList("a/cv", &l, &why));
+  EXPECT_EQ(l, (std::vector<double>{4, 5}));
+  EXPECT_FALSE(src.getDouble("a/l", &x, &why));
+  EXPECT_FALSE(src.has("a/zzz"));
+  EXPECT_FALSE(src.has("b/n"));
 }
 
 TEST(ParamReader, ReportsEveryBadKeyByName) {
-  auto src = parse("a:\n  x: 1.5\n  n: abc\n");
+  YamlParamSource src;
+  std::string err;
+  ASSERT_TRUE(YamlParamSource::fromText("a:\n  x: 1.5\n  n: abc\n", "t.yaml", &src, &err));
   ParamReader r(src);
   double x = 0, missing = 7;
   int n = 3;
   EXPECT_TRUE(r.required("a/x", &x));
   EXPECT_FALSE(r.required("a/n", &n));
   EXPECT_FALSE(r.required("a/y", &missing));
-  EXPECT_EQ(n, 3);         // untouched on error
+  EXPECT_EQ(n, 3);  // untouched on error
   EXPECT_EQ(missing, 7);
   double opt = 2.0;
   EXPECT_FALSE(r.optional("a/z", &opt));
@@ -93,72 +137,125 @@ TEST(ParamReader, ReportsEveryBadKeyByName) {
   std::printf("example messages:\n%s\n", r.errorText().c_str());
 }
 
-TEST(SensorConfig, EurocSensorYamlMatchesTheFile) {
-  CameraCalibrationParams cam;
+TEST(PipelineConfig, EurocYamlLoadsAndMatchesTheEurocSensorFiles) {
+  PipelineConfig cfg;
   std::string err;
-  ASSERT_TRUE(loadEurocCameraYaml(kEurocCam0, &cam, &err)) << err;
-  EXPECT_EQ(cam.distortion_model, "radtan");
-  EXPECT_DOUBLE_EQ(cam.fu, 458.654);
-  EXPECT_DOUBLE_EQ(cam.cv, 248.375);
-  EXPECT_EQ(cam.width, 752);
-  EXPECT_EQ(cam.height, 480);
-  ASSERT_EQ(cam.distortion.size(), 4u);
-  EXPECT_DOUBLE_EQ(cam.distortion[0], -0.28340811);
-  EXPECT_NEAR(cam.T_B_C(0, 3), -0.0216401454975, 1e-12);
-  EXPECT_NEAR(cam.T_B_C(1, 0), 0.999557249008, 1e-6);  // cleaned to orthonormal: within file precision
-  const Eigen::Matrix3d R = cam.T_B_C.topLeftCorner<3, 3>();
-  EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
-  std::printf("%s\n", cam.print().c_str());
-
-  ImuCalibrationParams imu;
-  ASSERT_TRUE(loadEurocImuYaml(kEurocImu0, &imu, &err)) << err;
-  EXPECT_DOUBLE_EQ(imu.noise.gyro_noise_density, 1.6968e-04);
-  EXPECT_DOUBLE_EQ(imu.noise.accel_random_walk, 3.0e-3);
-  EXPECT_DOUBLE_EQ(imu.rate_hz, 200.0);
+  ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
+  CameraCalibration euroc;
+  ASSERT_TRUE(loadEurocCameraYaml(kAsl + "/mav0/cam0/sensor.yaml", &euroc, &err)) << err;
+  EXPECT_EQ((cfg.camera.intrinsics - euroc.intrinsics).norm(), 0.0);
+  EXPECT_EQ((cfg.camera.distortion - euroc.distortion).norm(), 0.0);
+  EXPECT_EQ(cfg.camera.width_px, 752);
+  EXPECT_EQ(cfg.camera.height_px, 480);
+  const double rot = angleBetween(cfg.camera.extrinsics.q_b_c, euroc.extrinsics.q_b_c);
+  const double pos = (cfg.camera.extrinsics.p_c_in_b - euroc.extrinsics.p_c_in_b).norm();
+  std::printf("config vs EuRoC sensor.yaml: extrinsic rotation %.3g rad, translation %.3g m\n", rot, pos);
+  EXPECT_LT(rot, 1e-9);
+  EXPECT_LT(pos, 1e-12);
+  // The estimator gets the same calibration.
+  EXPECT_LT(angleBetween(cfg.estimator.extrinsics.q_b_c, euroc.extrinsics.q_b_c), 1e-9);
+  EXPECT_NEAR(cfg.estimator.focal_length_px, 0.5 * (458.654 + 457.296), 1e-9);
+  EXPECT_DOUBLE_EQ(cfg.estimator.propagator.noise.gyro_noise_density, 1.6968e-04);
+  EXPECT_DOUBLE_EQ(cfg.estimator.propagator.noise.accel_random_walk, 3.0e-3);
+  EXPECT_EQ(cfg.frontend.detector.max_features, 150);
+  std::ostringstream os;
+  cfg.print(os);
+  EXPECT_NE(os.str().find("458.654"), std::string::npos);
 }
 
-TEST(SensorConfig, KalibrCamchainGivesTheSameExtrinsicsAsEuroc) {
-  const std::string path = std::string(MONO_MSCKF_SOURCE_DIR) + "/config/kalibr_camchain_example.yaml";
-  CameraCalibrationParams kal, euroc;
-  std::string err;
-  ASSERT_TRUE(loadKalibrCamchain(path, "cam0", &kal, &err)) << err;
-  ASSERT_TRUE(loadEurocCameraYaml(kEurocCam0, &euroc, &err)) << err;
-  const double diff = (kal.T_B_C - euroc.T_B_C).cwiseAbs().maxCoeff();
-  std::printf("max |T_BS(kalibr) - T_BS(euroc)| = %.3g\n", diff);
-  EXPECT_LT(diff, 1e-6);
-  EXPECT_DOUBLE_EQ(kal.fu, euroc.fu);
-  EXPECT_EQ(kal.distortion, euroc.distortion);
+TEST(PipelineConfig, KalibrCamchainGivesTheSameCalibrationAsTBS) {
+  const std::string text = readFile(kConfig);
+  PipelineConfig tbs, kalibr;
+  ASSERT_EQ(errorsOf(text, &tbs), "");
+  ASSERT_EQ(errorsOf(replaced(text, "kalibr_camchain: \"\"", "kalibr_camchain: kalibr_camchain_example.yaml"), &kalibr), "");
+  EXPECT_NE(kalibr.camera_source.find("Kalibr"), std::string::npos);
+  const double rot = angleBetween(kalibr.camera.extrinsics.q_b_c, tbs.camera.extrinsics.q_b_c);
+  const double pos = (kalibr.camera.extrinsics.p_c_in_b - tbs.camera.extrinsics.p_c_in_b).norm();
+  std::printf("Kalibr T_cam_imu vs EuRoC T_BS: rotation %.3g rad, translation %.3g m\n", rot, pos);
+  EXPECT_LT(rot, 1e-9);
+  EXPECT_LT(pos, 1e-9);
+  EXPECT_EQ((kalibr.camera.intrinsics - tbs.camera.intrinsics).norm(), 0.0);
+  EXPECT_DOUBLE_EQ(kalibr.camera.rate_hz, 20.0);  // camchains have no rate: the config's is kept
 }
 
-TEST(SensorConfig, RejectsAmbiguousOrBrokenExtrinsics) {
-  const std::string base =
-      "cam:\n  distortion_model: radtan\n  intrinsics: [400, 400, 320, 240]\n"
-      "  distortion_coefficients: [0, 0, 0, 0]\n  resolution: [640, 480]\n";
-  {
-    auto src = parse(base);
-    ParamReader r(src);
-    CameraCalibrationParams c;
-    readCameraCalibration(&r, "cam", &c);
-    ASSERT_FALSE(r.ok());
-    EXPECT_NE(r.errorText().find("'cam/T_BS' is missing"), std::string::npos) << r.errorText();
+TEST(PipelineConfig, TCamImuInTheConfigIsInvertedCorrectly) {
+  // A camera 10 cm ahead of the IMU along body x, rotated 90 deg about z: T_cam_imu is body->camera.
+  std::string text = readFile(kConfig);
+  const auto b = text.find("  T_BS:");
+  const auto e = text.find("0.0, 0.0, 0.0, 1.0]", b) + std::string("0.0, 0.0, 0.0, 1.0]").size();
+  text.replace(b, e - b, "  T_cam_imu:\n  - [0, 1, 0, 0]\n  - [-1, 0, 0, 0.1]\n  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]");
+  PipelineConfig cfg;
+  ASSERT_EQ(errorsOf(text, &cfg), "");
+  // p_c_in_b = -R_c_b^T t = (0.1, 0, 0); R_b_c = R_c_b^T maps camera x to body +y.
+  EXPECT_NEAR((cfg.camera.extrinsics.p_c_in_b - Vec3(0.1, 0, 0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((cfg.camera.extrinsics.q_b_c.rotate(Vec3::UnitX()) - Vec3(0, 1, 0)).norm(), 0.0, 1e-12);
+  // Both keys at once is ambiguous: refused by name.
+  const std::string both = replaced(readFile(kConfig), "  kalibr_camchain:", "  T_cam_imu: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n  kalibr_camchain:");
+  EXPECT_NE(errorsOf(both).find("'camera/T_cam_imu' given together with camera/T_BS"), std::string::npos) << errorsOf(both);
+}
+
+TEST(PipelineConfig, EveryMissingRequiredKeyIsNamed) {
+  const std::string text = readFile(kConfig);
+  const std::vector<std::string> optional = {"camera/camera_model", "camera/timeshift_cam_imu_s",
+                                             "camera/kalibr_camchain"};
+  int checked = 0;
+  for (const auto& leaf : leafKeys(text)) {
+    const std::string& key = leaf.first;
+    if (key.rfind("ros/", 0) == 0) continue;  // adapter options: optional, read by the nodelets
+    if (std::find(optional.begin(), optional.end(), key) != optional.end()) continue;
+    // T_BS spans 4 lines.
+    const std::size_t lines = key == "camera/T_BS" ? 4 : 1;
+    const std::string errors = errorsOf(withoutLine(text, leaf.second, lines));
+    const std::string want = key == "camera/T_BS" ? "'camera/T_BS' is missing" : "'" + key + "' is missing";
+    EXPECT_NE(errors.find(want), std::string::npos) << "removing " << key << " gave: " << errors;
+    ++checked;
   }
-  {
-    auto src = parse(base + "  T_BS: [2, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]\n");
-    ParamReader r(src);
-    CameraCalibrationParams c;
-    readCameraCalibration(&r, "cam", &c);
-    ASSERT_FALSE(r.ok());
-    EXPECT_NE(r.errorText().find("not a rotation"), std::string::npos) << r.errorText();
+  std::printf("removed each of %d required keys in turn: each was reported by name\n", checked);
+  EXPECT_GT(checked, 80);
+}
+
+TEST(PipelineConfig, InvalidValuesAreNamed) {
+  const std::string text = readFile(kConfig);
+  struct Case {
+    std::string from, to, want;
+  };
+  const std::vector<Case> cases = {
+      {"max_features: 150", "max_features: 150.5", "'frontend/detector/max_features' must be an integer"},
+      {"max_features: 150", "max_features: -3", "max_features"},
+      {"method: two_point", "method: three_point", "'frontend/ransac/method' must be one of"},
+      {"pruning: oldest", "pruning: newest", "'estimator/pruning' must be one of"},
+      {"max_clones: 20", "max_clones: 2", "max_clones"},
+      {"gyroscope_noise_density: 1.6968e-04", "gyroscope_noise_density: -1", "gyro"},
+      {"resolution: [752, 480]", "resolution: [752]", "'camera/resolution' must have 2 numbers"},
+      {"intrinsics: [458.654,", "intrinsics: [abc,", "'camera/intrinsics'"},
+      {"distortion_model: radtan", "distortion_model: fisheye62", "'camera/distortion_model' must be one of"},
+      {"-0.999880929698,", "-0.5,", "camera/T_BS"},
+      {"enabled: true", "enabled: yes please", "'frontend/orb_gate/enabled' must be true or false"},
+  };
+  for (const auto& c : cases) {
+    const std::string errors = errorsOf(replaced(text, c.from, c.to));
+    EXPECT_NE(errors.find(c.want), std::string::npos) << c.to << " gave: " << errors;
+    std::printf("%-40s -> %s\n", c.to.c_str(), errors.substr(0, errors.find('\n')).c_str());
   }
-  {
-    // T_cam_imu is body->camera: a camera 10 cm ahead of the IMU along body x, rotated 90 deg about z.
-    auto src = parse(base + "  T_cam_imu:\n  - [0, 1, 0, 0]\n  - [-1, 0, 0, 0.1]\n  - [0, 0, 1, 0]\n  - [0, 0, 0, 1]\n");
-    ParamReader r(src);
-    CameraCalibrationParams c;
-    readCameraCalibration(&r, "cam", &c);
-    ASSERT_TRUE(r.ok()) << r.errorText();
-    // Camera origin in body = -R_c_b^T t = (0.1, 0, 0).
-    EXPECT_NEAR(c.T_B_C(0, 3), 0.1, 1e-12);
-    EXPECT_NEAR(c.T_B_C(1, 3), 0.0, 1e-12);
-  }
+}
+
+TEST(PipelineConfig, AslFolderCalibrationOverridesTheConfig) {
+  PipelineConfig cfg;
+  std::string err, applied;
+  ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
+  // Make the config's camera deliberately different: the ASL folder's values must win.
+  cfg.camera.intrinsics[0] = 400.0;
+  cfg.estimator.propagator.noise.gyro_noise_density = 1.0;
+  ASSERT_TRUE(applyAslCalibration(kAsl, &cfg, &applied, &err)) << err;
+  std::printf("%s", applied.c_str());
+  EXPECT_NE(applied.find("cam0/sensor.yaml"), std::string::npos);
+  EXPECT_NE(applied.find("imu0/sensor.yaml"), std::string::npos);
+  EXPECT_DOUBLE_EQ(cfg.camera.intrinsics[0], 458.654);
+  EXPECT_DOUBLE_EQ(cfg.estimator.propagator.noise.gyro_noise_density, 1.6968e-04);
+  EXPECT_NEAR(cfg.estimator.focal_length_px, 0.5 * (458.654 + 457.296), 1e-9);
+  // A folder without sensor files changes nothing.
+  PipelineConfig before = cfg;
+  ASSERT_TRUE(applyAslCalibration("/nonexistent", &cfg, &applied, &err));
+  EXPECT_TRUE(applied.empty());
+  EXPECT_DOUBLE_EQ(cfg.camera.intrinsics[0], before.camera.intrinsics[0]);
 }

@@ -1,144 +1,123 @@
 #include "mono_msckf/core/config/yaml_param_source.h"
 
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
-#include <limits>
 
 namespace mono_msckf {
 
-bool parseDoubleStrict(const std::string& s, double* value) {
-  if (s.empty()) return false;
-  const char* b = s.c_str();
-  char* e = nullptr;
-  errno = 0;
-  const double v = std::strtod(b, &e);
-  if (e == b || *e != '\0' || errno == ERANGE) return false;
-  *value = v;
-  return true;
-}
-
-bool parseIntStrict(const std::string& s, int* value) {
-  if (s.empty()) return false;
-  const char* b = s.c_str();
-  char* e = nullptr;
-  errno = 0;
-  const long v = std::strtol(b, &e, 10);
-  if (e == b || *e != '\0' || errno == ERANGE || v > std::numeric_limits<int>::max() ||
-      v < std::numeric_limits<int>::min())
-    return false;
-  *value = static_cast<int>(v);
-  return true;
-}
-
-bool parseBoolStrict(const std::string& s, bool* value) {
-  if (s == "true" || s == "True" || s == "TRUE") {
-    *value = true;
-    return true;
-  }
-  if (s == "false" || s == "False" || s == "FALSE") {
-    *value = false;
-    return true;
-  }
-  return false;
-}
-
 bool YamlParamSource::fromFile(const std::string& path, YamlParamSource* out, std::string* error) {
   YamlNode root;
-  if (!loadYamlFile(path, &root, error)) return false;
+  if (!loadYamlSubsetFile(path, &root, error)) return false;
   *out = YamlParamSource(std::move(root), path);
   return true;
 }
 
-bool YamlParamSource::has(const std::string& key) const {
-  const YamlNode* n = root_.find(key);
-  return n && n->kind != YamlNode::Kind::kNull;
+bool YamlParamSource::fromText(const std::string& text, const std::string& name, YamlParamSource* out,
+                               std::string* error) {
+  YamlNode root;
+  if (!parseYamlSubset(text, &root, error)) return false;
+  *out = YamlParamSource(std::move(root), name);
+  return true;
 }
 
-const YamlNode* YamlParamSource::scalarNode(const std::string& key, std::string* why) const {
-  const YamlNode* n = root_.find(key);
-  if (!n || n->kind == YamlNode::Kind::kNull) {
+const YamlNode* YamlParamSource::node(const std::string& key) const {
+  const YamlNode* n = &root_;
+  std::size_t start = 0;
+  while (n) {
+    const std::size_t slash = key.find('/', start);
+    const std::string part = key.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
+    if (!part.empty()) n = n->find(part);
+    if (slash == std::string::npos) break;
+    start = slash + 1;
+  }
+  return n;
+}
+
+bool YamlParamSource::has(const std::string& key) const {
+  const YamlNode* n = node(key);
+  return n && !n->isNull();
+}
+
+const YamlNode* YamlParamSource::scalar(const std::string& key, std::string* why) const {
+  const YamlNode* n = node(key);
+  if (!n || n->isNull()) {
     *why = "is missing";
     return nullptr;
   }
-  if (n->kind != YamlNode::Kind::kScalar) {
-    *why = "must be a single value (line " + std::to_string(n->line) + ")";
+  if (!n->isScalar()) {
+    *why = "must be a single value, not a list or a map";
     return nullptr;
   }
   return n;
 }
 
 bool YamlParamSource::getDouble(const std::string& key, double* value, std::string* why) const {
-  const YamlNode* n = scalarNode(key, why);
+  const YamlNode* n = scalar(key, why);
   if (!n) return false;
-  if (!parseDoubleStrict(n->scalar, value) || !std::isfinite(*value)) {
-    *why = "must be a finite number, got '" + n->scalar + "' (line " + std::to_string(n->line) + ")";
+  double v = 0.0;
+  if (!n->asDouble(&v) || !std::isfinite(v)) {
+    *why = "must be a finite number, got '" + n->scalar() + "'";
     return false;
   }
+  *value = v;
   return true;
 }
 
 bool YamlParamSource::getInt(const std::string& key, int* value, std::string* why) const {
-  const YamlNode* n = scalarNode(key, why);
+  const YamlNode* n = scalar(key, why);
   if (!n) return false;
-  if (!parseIntStrict(n->scalar, value)) {
-    *why = "must be an integer, got '" + n->scalar + "' (line " + std::to_string(n->line) + ")";
+  // Integers only: "150" yes, "150.5" or "1e2" no (a typo in an integer parameter is an error).
+  const std::string& s = n->scalar();
+  const bool digits = !s.empty() && s.find_first_not_of("+-0123456789") == std::string::npos;
+  int v = 0;
+  if (!digits || !n->asInt(&v)) {
+    *why = "must be an integer, got '" + s + "'";
     return false;
   }
+  *value = v;
   return true;
 }
 
 bool YamlParamSource::getBool(const std::string& key, bool* value, std::string* why) const {
-  const YamlNode* n = scalarNode(key, why);
+  const YamlNode* n = scalar(key, why);
   if (!n) return false;
-  if (!parseBoolStrict(n->scalar, value)) {
-    *why = "must be true or false, got '" + n->scalar + "' (line " + std::to_string(n->line) + ")";
+  const std::string& s = n->scalar();
+  if (s == "true" || s == "True" || s == "TRUE") {
+    *value = true;
+  } else if (s == "false" || s == "False" || s == "FALSE") {
+    *value = false;
+  } else {
+    *why = "must be true or false, got '" + s + "'";
     return false;
   }
   return true;
 }
 
 bool YamlParamSource::getString(const std::string& key, std::string* value, std::string* why) const {
-  const YamlNode* n = scalarNode(key, why);
+  const YamlNode* n = scalar(key, why);
   if (!n) return false;
-  *value = n->scalar;
+  *value = n->scalar();
   return true;
 }
-
-namespace {
-bool flatten(const YamlNode& n, std::vector<double>* out, std::string* why) {
-  for (const auto& item : n.items) {
-    if (item.kind == YamlNode::Kind::kSequence) {
-      if (!flatten(item, out, why)) return false;
-      continue;
-    }
-    double v = 0.0;
-    if (item.kind != YamlNode::Kind::kScalar || !parseDoubleStrict(item.scalar, &v) || !std::isfinite(v)) {
-      *why = "must be a list of finite numbers, got '" + item.scalar + "' (line " + std::to_string(item.line) + ")";
-      return false;
-    }
-    out->push_back(v);
-  }
-  return true;
-}
-}  // namespace
 
 bool YamlParamSource::getDoubleList(const std::string& key, std::vector<double>* value, std::string* why) const {
-  const YamlNode* n = root_.find(key);
-  if (!n || n->kind == YamlNode::Kind::kNull) {
+  const YamlNode* n = node(key);
+  if (!n || n->isNull()) {
     *why = "is missing";
     return false;
   }
-  const YamlNode* list = n;
-  // OpenCV-style matrices (EuRoC T_BS: {rows, cols, data: [...]}) are read through their data.
-  if (n->kind == YamlNode::Kind::kMap && n->child("data")) list = n->child("data");
-  if (list->kind != YamlNode::Kind::kSequence) {
-    *why = "must be a list of numbers (line " + std::to_string(n->line) + ")";
+  // OpenCV-style matrices ({rows, cols, data: [...]}, EuRoC's T_BS) are read through their data.
+  if (n->isMap() && n->find("data")) n = n->find("data");
+  std::vector<double> v;
+  if (!n->asFlatDoubles(&v)) {
+    *why = "must be a list of numbers (or a list of rows)";
     return false;
   }
-  std::vector<double> tmp;
-  if (!flatten(*list, &tmp, why)) return false;
-  *value = std::move(tmp);
+  for (double d : v)
+    if (!std::isfinite(d)) {
+      *why = "must contain finite numbers only";
+      return false;
+    }
+  *value = std::move(v);
   return true;
 }
 
