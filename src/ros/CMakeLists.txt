@@ -21,7 +21,7 @@ endif()
 
 if(MONO_MSCKF_HAVE_PIPELINE)
   list(APPEND MONO_MSCKF_ROS_COMMON_SOURCES
-    ${PROJECT_SOURCE_DIR}/src/ros/image_source.cpp
+    ${PROJECT_SOURCE_DIR}/src/ros/sequence_reader.cpp
     ${PROJECT_SOURCE_DIR}/src/ros/trajectory_writer.cpp)
 endif()
 
@@ -42,6 +42,7 @@ if(MONO_MSCKF_HAVE_PIPELINE)
   target_link_libraries(offline mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
   add_dependencies(offline ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
   set_target_properties(offline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MONO_MSCKF_BIN_DIR})
+  target_compile_definitions(offline PRIVATE MONO_MSCKF_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/euroc.yaml")
 
   install(TARGETS mono_msckf_nodelets offline
     LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

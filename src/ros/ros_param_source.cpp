@@ -105,3 +105,30 @@ bool RosParamSource::getDoubleList(const std::string& key, std::vector<double>* 
 }
 
 }  // namespace mono_msckf
+
+namespace mono_msckf {
+
+bool loadRosConfig(const ros::NodeHandle& pnh, PipelineConfig* cfg, AdapterOptions* ros, std::string* errors) {
+  RosParamSource src(pnh);
+  ParamReader reader(src);
+  PipelineConfig c;
+  AdapterOptions a;
+  // A relative camera/kalibr_camchain is resolved against the working directory (launch files
+  // pass absolute paths, e.g. $(find mono_msckf)/config/...).
+  readPipelineConfig(&reader, "", &c);
+  readAdapterOptions(&reader, &a);
+  if (!reader.ok()) {
+    *errors = reader.errorText();
+    return false;
+  }
+  const std::string v = c.finalizeAndValidate();
+  if (!v.empty()) {
+    *errors = v;
+    return false;
+  }
+  *cfg = c;
+  *ros = a;
+  return true;
+}
+
+}  // namespace mono_msckf

@@ -27,3 +27,14 @@ class RosParamSource : public ParamSource {
 };
 
 }  // namespace mono_msckf
+
+#include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/ros/adapter_options.h"
+
+namespace mono_msckf {
+
+// The nodelets' start-up: every pipeline and adapter parameter from the private namespace, validated
+// together. False with every problem (one per line, each naming its parameter) in *errors.
+bool loadRosConfig(const ros::NodeHandle& pnh, PipelineConfig* cfg, AdapterOptions* ros, std::string* errors);
+
+}  // namespace mono_msckf

@@ -1,0 +1,65 @@
+// ImageProcessorNodelet: the front-end adapter. Camera image + IMU in; ImageFeatures on `features`
+// and a debug image on `tracking_image` (only drawn when someone subscribes) out.
+//
+// Threading: like MsckfNodelet, multi-threaded handles and ONE mutex (mutex_) that every callback
+// holds for its whole body; the Frontend is only touched with it held. An image waits (at most
+// ros/max_imu_wait_s, at most ros/image_queue_size images) until the IMU covers its timestamp, so
+// the gyro prediction sees the same samples as in the offline runner whatever the thread timing.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <cv_bridge/cv_bridge.h>
+#include <image_transport/image_transport.h>
+#include <nodelet/nodelet.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
+
+#include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/time_guard.h"
+
+namespace mono_msckf {
+
+class ImageProcessorNodelet : public nodelet::Nodelet {
+ public:
+  ImageProcessorNodelet() = default;
+
+ private:
+  struct PendingImage {
+    double t_s = 0.0;  // IMU time (camera stamp + timeshift)
+    std_msgs::Header header;
+    cv_bridge::CvImageConstPtr image;
+  };
+
+  void onInit() override;
+  void imuCallback(const sensor_msgs::ImuConstPtr& msg);
+  void imageCallback(const sensor_msgs::ImageConstPtr& msg);
+
+  // With mutex_ held.
+  void processReadyLocked();
+  void processLocked(const PendingImage& p);
+  void restartLocked(const std::string& why);
+
+  std::mutex mutex_;
+  PipelineConfig config_;
+  AdapterOptions ros_;
+  std::unique_ptr<Frontend> frontend_;
+  bool running_ = false;
+
+  TimeGuard imu_time_, image_time_;
+  std::deque<PendingImage> pending_;
+  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, imu_dropped_ = 0;
+
+  std::unique_ptr<image_transport::ImageTransport> it_;
+  image_transport::Subscriber image_sub_;
+  image_transport::Publisher debug_pub_;
+  ros::Subscriber imu_sub_;
+  ros::Publisher features_pub_;
+};
+
+}  // namespace mono_msckf

@@ -1,0 +1,74 @@
+// MsckfNodelet: the back-end adapter. IMU + ImageFeatures in; odom, path, points, tf, diagnostics out.
+//
+// Threading: subscriptions use the nodelet's multi-threaded handles, so a slow filter update never
+// holds back IMU delivery from the subscriber queue; ONE mutex (mutex_) guards the Estimator and
+// all adapter state below, and every callback (IMU, features, reset service, diagnostics) holds it
+// for its whole body. The Estimator itself is never touched without it.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <nav_msgs/Path.h>
+#include <nodelet/nodelet.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Imu.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include "mono_msckf/ImageFeatures.h"
+#include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/time_guard.h"
+
+namespace mono_msckf {
+
+class MsckfNodelet : public nodelet::Nodelet {
+ public:
+  MsckfNodelet() = default;
+  ~MsckfNodelet() override;
+
+ private:
+  void onInit() override;
+  void imuCallback(const sensor_msgs::ImuConstPtr& msg);
+  void featuresCallback(const ImageFeaturesConstPtr& msg);
+  bool resetService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  void diagnosticsTimer(const ros::WallTimerEvent&);
+  void produceDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat);
+
+  // Everything below runs with mutex_ held.
+  void resetLocked(const std::string& why);
+  void drainOutputsLocked();
+  void publishOutputLocked(const EstimatorOutput& out);
+  void publishImuRateOdomLocked();
+
+  std::mutex mutex_;
+  PipelineConfig config_;
+  AdapterOptions ros_;
+  std::unique_ptr<Estimator> estimator_;
+  bool running_ = false;  // false when the configuration was invalid: the nodelet stays inert
+
+  TimeGuard imu_time_, frame_time_;
+  Vec3 last_gyro_ = Vec3::Zero();
+  double gyro_var_ = 0.0;  // variance of one gyro reading [rad^2/s^2]
+  nav_msgs::Path path_;
+
+  // Counters for diagnostics and logs.
+  std::size_t imu_count_ = 0, imu_dropped_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0;
+  EstimatorOutput last_output_;
+  bool have_output_ = false;
+  std::string last_warning_;
+
+  ros::Subscriber imu_sub_, features_sub_;
+  ros::Publisher odom_pub_, odom_imu_pub_, path_pub_, points_pub_;
+  ros::ServiceServer reset_srv_;
+  ros::WallTimer diag_timer_;
+  std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
+};
+
+}  // namespace mono_msckf

@@ -1,0 +1,45 @@
+// Offline runner outputs: trajectory.tum (t x y z qx qy qz qw), trajectory.csv (EuRoC
+// state_groundtruth layout) and timing.csv (one row per frame). ROS-free.
+#pragma once
+
+#include <fstream>
+#include <string>
+
+#include "mono_msckf/core/estimator.h"
+
+namespace mono_msckf {
+
+class TrajectoryWriter {
+ public:
+  // Opens both files in out_dir; false with *error if a file cannot be created.
+  bool open(const std::string& out_dir, std::string* error);
+  // One line per initialized frame: the IMU/body pose in the world frame.
+  void write(const ImuState& s);
+  std::size_t lines() const { return lines_; }
+
+ private:
+  std::ofstream tum_, csv_;
+  std::size_t lines_ = 0;
+};
+
+struct FrameTiming {
+  double t_s = 0.0;
+  double frontend_ms = 0.0;  // wall time of Frontend::process (image decoding excluded)
+  double backend_ms = 0.0;   // wall time of Estimator::addFeatures + the addImu calls since the last frame
+  FrontendTimings fe;
+  BackendTimings be;
+  int features = 0;
+  int features_used = 0;
+  bool initialized = false;
+};
+
+class TimingWriter {
+ public:
+  bool open(const std::string& path, std::string* error);
+  void write(const FrameTiming& t);
+
+ private:
+  std::ofstream f_;
+};
+
+}  // namespace mono_msckf

@@ -1,0 +1,181 @@
+#include "mono_msckf/ros/image_processor_nodelet.h"
+
+#include <sstream>
+
+#include <pluginlib/class_list_macros.hpp>
+#include <sensor_msgs/image_encodings.h>
+
+#include "mono_msckf/ImageFeatures.h"
+#include "mono_msckf/ros/conversions.h"
+#include "mono_msckf/ros/ros_param_source.h"
+
+namespace mono_msckf {
+namespace enc = sensor_msgs::image_encodings;
+
+void ImageProcessorNodelet::onInit() {
+  ros::NodeHandle& nh = getMTNodeHandle();
+  ros::NodeHandle& pnh = getMTPrivateNodeHandle();
+  std::lock_guard<std::mutex> lock(mutex_);
+
+  std::string errors;
+  if (!loadRosConfig(pnh, &config_, &ros_, &errors)) {
+    std::istringstream lines(errors);
+    for (std::string line; std::getline(lines, line);) NODELET_FATAL("%s", line.c_str());
+    NODELET_FATAL("invalid configuration: ImageProcessorNodelet does not run (fix the parameters above)");
+    return;
+  }
+  frontend_ = makeFrontend(config_);
+  imu_time_.setJumpBack(ros_.time_jump_reset_s);
+  image_time_.setJumpBack(ros_.time_jump_reset_s);
+
+  features_pub_ = nh.advertise<ImageFeatures>("features", 50);
+  it_.reset(new image_transport::ImageTransport(nh));
+  debug_pub_ = it_->advertise("tracking_image", 2);
+  imu_sub_ = nh.subscribe("imu", static_cast<uint32_t>(ros_.imu_queue_size), &ImageProcessorNodelet::imuCallback, this,
+                          ros::TransportHints().tcpNoDelay());
+  image_sub_ = it_->subscribe("image", static_cast<uint32_t>(ros_.image_queue_size),
+                              &ImageProcessorNodelet::imageCallback, this);
+  running_ = true;
+  NODELET_INFO("ImageProcessorNodelet running: image on %s (%dx%d expected), imu on %s; publishing %s",
+               image_sub_.getTopic().c_str(), config_.camera.width_px, config_.camera.height_px,
+               imu_sub_.getTopic().c_str(), features_pub_.getTopic().c_str());
+}
+
+void ImageProcessorNodelet::restartLocked(const std::string& why) {
+  NODELET_WARN("front-end restarted: %s", why.c_str());
+  // A new Frontend: its IMU buffer holds samples from the old timeline and would refuse the new ones.
+  frontend_ = makeFrontend(config_);
+  pending_.clear();
+  imu_time_.reset();
+  image_time_.reset();
+}
+
+void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_) return;
+  const ImuSample s = imuFromMsg(*msg);
+  if (!s.allFinite()) {
+    ++imu_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
+    return;
+  }
+  switch (imu_time_.check(s.t_s)) {
+    case TimeGuard::Verdict::kJumpBack:
+      restartLocked("IMU time jumped back to " + std::to_string(s.t_s) + " s (bag looped or restarted?)");
+      imu_time_.check(s.t_s);
+      break;
+    case TimeGuard::Verdict::kNotIncreasing:
+    case TimeGuard::Verdict::kNonFinite:
+      ++imu_dropped_;
+      NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one: dropped", s.t_s);
+      return;
+    case TimeGuard::Verdict::kOk:
+      break;
+  }
+  frontend_->addImu(s);
+  processReadyLocked();
+}
+
+void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_) return;
+  ++images_in_;
+  PendingImage p;
+  p.header = msg->header;
+  p.t_s = msg->header.stamp.toSec() + config_.timeshift_cam_imu_s;
+  // 8-bit gray is used as is (shared, no copy); 8-bit color is converted; anything else is refused.
+  try {
+    if (msg->encoding == enc::MONO8) {
+      p.image = cv_bridge::toCvShare(msg);
+    } else if (msg->encoding == enc::BGR8 || msg->encoding == enc::RGB8 || msg->encoding == enc::BGRA8 ||
+               msg->encoding == enc::RGBA8) {
+      p.image = cv_bridge::toCvCopy(msg, enc::MONO8);
+    } else {
+      ++images_dropped_;
+      NODELET_ERROR_THROTTLE(2.0, "image at %.6f has encoding '%s': only mono8 (or 8-bit color) is supported; dropped",
+                             p.t_s, msg->encoding.c_str());
+      return;
+    }
+  } catch (const std::exception& e) {
+    ++images_dropped_;
+    NODELET_ERROR_THROTTLE(2.0, "image at %.6f (encoding '%s') could not be converted: %s; dropped", p.t_s,
+                           msg->encoding.c_str(), e.what());
+    return;
+  }
+  if (p.image->image.cols != config_.camera.width_px || p.image->image.rows != config_.camera.height_px) {
+    ++images_dropped_;
+    NODELET_ERROR_THROTTLE(2.0, "image at %.6f is %dx%d but camera/resolution is %dx%d: dropped", p.t_s,
+                           p.image->image.cols, p.image->image.rows, config_.camera.width_px, config_.camera.height_px);
+    return;
+  }
+  switch (image_time_.check(p.t_s)) {
+    case TimeGuard::Verdict::kJumpBack:
+      restartLocked("image time jumped back to " + std::to_string(p.t_s) + " s (bag looped or restarted?)");
+      image_time_.check(p.t_s);
+      break;
+    case TimeGuard::Verdict::kNotIncreasing:
+    case TimeGuard::Verdict::kNonFinite:
+      ++images_dropped_;
+      NODELET_WARN_THROTTLE(1.0, "image stamp %.6f not after the previous one: dropped", p.t_s);
+      return;
+    case TimeGuard::Verdict::kOk: {
+      const int missing = image_time_.missingBefore(config_.camera.rate_hz);
+      if (missing > 0) {
+        frames_missing_ += static_cast<std::size_t>(missing);
+        NODELET_WARN("%d image(s) missing before %.3f (gap %.3f s; %zu in total): dropped by the subscriber queue "
+                     "or the driver",
+                     missing, p.t_s, image_time_.lastGap(), frames_missing_);
+      }
+      break;
+    }
+  }
+  pending_.push_back(p);
+  while (pending_.size() > static_cast<std::size_t>(ros_.image_queue_size)) {
+    ++images_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "image at %.6f dropped: no IMU up to its time and the wait queue is full",
+                          pending_.front().t_s);
+    pending_.pop_front();
+  }
+  processReadyLocked();
+}
+
+void ImageProcessorNodelet::processReadyLocked() {
+  while (!pending_.empty()) {
+    const PendingImage& p = pending_.front();
+    const bool covered = imu_time_.hasLast() && imu_time_.last() >= p.t_s;
+    const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;
+    if (!covered && !waited_enough) return;
+    if (!covered)
+      NODELET_WARN_THROTTLE(1.0, "image at %.6f processed without IMU up to its time (IMU late or missing)", p.t_s);
+    const PendingImage front = p;
+    pending_.pop_front();
+    processLocked(front);
+  }
+}
+
+void ImageProcessorNodelet::processLocked(const PendingImage& p) {
+  FeatureFrame frame;
+  std::string warning;
+  if (!frontend_->process(p.image->image, p.t_s, &frame, &warning)) {
+    ++images_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "image at %.6f refused by the front-end: %s", p.t_s, warning.c_str());
+    return;
+  }
+  if (!warning.empty()) NODELET_WARN_THROTTLE(1.0, "front-end at %.6f: %s", p.t_s, warning.c_str());
+  // The message carries the camera stamp; the back-end applies the same timeshift.
+  frame.t_s = p.header.stamp.toSec();
+  ImageFeaturesPtr msg(new ImageFeatures);
+  featuresToMsg(frame, ros_.camera_frame, msg.get());
+  msg->header.stamp = p.header.stamp;
+  features_pub_.publish(msg);  // shared pointer: zero-copy to MsckfNodelet in the same manager
+
+  if (debug_pub_.getNumSubscribers() > 0) {
+    cv_bridge::CvImage dbg(p.header, enc::BGR8, drawFrontendDebug(p.image->image, frontend_->debug()));
+    dbg.header.frame_id = ros_.camera_frame;
+    debug_pub_.publish(dbg.toImageMsg());
+  }
+}
+
+}  // namespace mono_msckf
+
+PLUGINLIB_EXPORT_CLASS(mono_msckf::ImageProcessorNodelet, nodelet::Nodelet)

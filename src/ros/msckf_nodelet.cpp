@@ -1,0 +1,260 @@
+#include "mono_msckf/ros/msckf_nodelet.h"
+
+#include <sstream>
+#include <stdexcept>
+
+#include <pluginlib/class_list_macros.hpp>
+
+#include "mono_msckf/ros/conversions.h"
+#include "mono_msckf/ros/ros_param_source.h"
+
+namespace mono_msckf {
+
+MsckfNodelet::~MsckfNodelet() { diag_timer_.stop(); }
+
+void MsckfNodelet::onInit() {
+  ros::NodeHandle& nh = getMTNodeHandle();
+  ros::NodeHandle& pnh = getMTPrivateNodeHandle();
+  std::lock_guard<std::mutex> lock(mutex_);
+
+  std::string errors;
+  if (!loadRosConfig(pnh, &config_, &ros_, &errors)) {
+    std::istringstream lines(errors);
+    for (std::string line; std::getline(lines, line);) NODELET_FATAL("%s", line.c_str());
+    NODELET_FATAL("invalid configuration: MsckfNodelet does not run (fix the parameters above)");
+    return;
+  }
+  try {
+    estimator_ = makeEstimator(config_);
+  } catch (const std::exception& e) {
+    NODELET_FATAL("estimator options rejected: %s; MsckfNodelet does not run", e.what());
+    return;
+  }
+  std::ostringstream os;
+  config_.print(os);
+  NODELET_INFO("configuration:\n%s", os.str().c_str());
+
+  imu_time_.setJumpBack(ros_.time_jump_reset_s);
+  frame_time_.setJumpBack(ros_.time_jump_reset_s);
+  // One gyro reading's variance: continuous density^2 times the sample rate.
+  gyro_var_ = config_.estimator.propagator.noise.gyro_noise_density * config_.estimator.propagator.noise.gyro_noise_density *
+              config_.imu_rate_hz;
+  path_.header.frame_id = ros_.world_frame;
+
+  odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 50);
+  if (ros_.publish_imu_rate_odom) odom_imu_pub_ = nh.advertise<nav_msgs::Odometry>("odom_imu_rate", 200);
+  path_pub_ = nh.advertise<nav_msgs::Path>("path", 2);
+  points_pub_ = nh.advertise<sensor_msgs::PointCloud2>("points", 10);
+  tf_.reset(new tf2_ros::TransformBroadcaster());
+  reset_srv_ = pnh.advertiseService("reset", &MsckfNodelet::resetService, this);
+
+  updater_.reset(new diagnostic_updater::Updater(nh, pnh, getName()));
+  updater_->setHardwareID("mono_msckf");
+  updater_->add("filter", this, &MsckfNodelet::produceDiagnostics);
+  diag_timer_ = nh.createWallTimer(ros::WallDuration(ros_.diagnostics_period_s), &MsckfNodelet::diagnosticsTimer, this);
+
+  // IMU never dropped by ROS: large queue, TCP no-delay (small messages, latency matters).
+  imu_sub_ = nh.subscribe("imu", static_cast<uint32_t>(ros_.imu_queue_size), &MsckfNodelet::imuCallback, this,
+                          ros::TransportHints().tcpNoDelay());
+  features_sub_ = nh.subscribe("features", static_cast<uint32_t>(ros_.features_queue_size),
+                               &MsckfNodelet::featuresCallback, this);
+  running_ = true;
+  NODELET_INFO("MsckfNodelet running: imu on %s, features on %s; publishing odom, path, points, tf %s -> %s -> %s",
+               imu_sub_.getTopic().c_str(), features_sub_.getTopic().c_str(), ros_.world_frame.c_str(),
+               ros_.imu_frame.c_str(), ros_.camera_frame.c_str());
+}
+
+void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_) return;
+  const ImuSample s = imuFromMsg(*msg);
+  if (!s.allFinite()) {
+    ++imu_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
+    return;
+  }
+  switch (imu_time_.check(s.t_s)) {
+    case TimeGuard::Verdict::kJumpBack:
+      resetLocked("IMU time jumped back from " + std::to_string(imu_time_.last()) + " to " + std::to_string(s.t_s) +
+                  " s (bag looped or restarted?)");
+      imu_time_.check(s.t_s);
+      break;
+    case TimeGuard::Verdict::kNotIncreasing:
+    case TimeGuard::Verdict::kNonFinite:
+      ++imu_dropped_;
+      NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one (%.6f): dropped", s.t_s, imu_time_.last());
+      return;
+    case TimeGuard::Verdict::kOk:
+      break;
+  }
+  ++imu_count_;
+  last_gyro_ = s.gyro_rad_s;
+  std::string warning;
+  if (!estimator_->addImu(s, &warning)) {
+    ++imu_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "IMU sample at %.6f refused: %s", s.t_s, warning.c_str());
+  } else if (!warning.empty()) {
+    NODELET_WARN_THROTTLE(1.0, "IMU: %s", warning.c_str());
+  }
+  drainOutputsLocked();
+  if (ros_.publish_imu_rate_odom) publishImuRateOdomLocked();
+}
+
+void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_) return;
+  FeatureFrame frame;
+  std::string why;
+  if (!featuresFromMsg(*msg, &frame, &why)) {
+    ++frames_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "malformed features message at %.6f: %s; dropped", msg->header.stamp.toSec(), why.c_str());
+    return;
+  }
+  // The image stamp is camera time; the filter runs on IMU time.
+  frame.t_s += config_.timeshift_cam_imu_s;
+  switch (frame_time_.check(frame.t_s)) {
+    case TimeGuard::Verdict::kJumpBack:
+      resetLocked("feature time jumped back from " + std::to_string(frame_time_.last()) + " to " +
+                  std::to_string(frame.t_s) + " s (bag looped or restarted?)");
+      frame_time_.check(frame.t_s);
+      break;
+    case TimeGuard::Verdict::kNotIncreasing:
+    case TimeGuard::Verdict::kNonFinite:
+      ++frames_dropped_;
+      NODELET_WARN_THROTTLE(1.0, "features stamp %.6f not after the previous one: dropped", frame.t_s);
+      return;
+    case TimeGuard::Verdict::kOk: {
+      const int missing = frame_time_.missingBefore(config_.camera.rate_hz);
+      if (missing > 0) {
+        frames_missing_ += static_cast<std::size_t>(missing);
+        NODELET_WARN("%d frame(s) missing before %.3f (gap %.3f s): dropped upstream (queue full or camera)", missing,
+                     frame.t_s, frame_time_.lastGap());
+      }
+      break;
+    }
+  }
+  ++frames_in_;
+  EstimatorOutput out;
+  std::string warning;
+  if (!estimator_->addFeatures(frame, &out, &warning)) {
+    ++frames_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "frame at %.6f dropped by the filter: %s", frame.t_s, warning.c_str());
+  } else {
+    if (!warning.empty()) NODELET_WARN_THROTTLE(1.0, "filter: %s", warning.c_str());
+    if (out.frame_processed) publishOutputLocked(out);
+  }
+  if (!warning.empty()) last_warning_ = warning;
+  drainOutputsLocked();
+}
+
+void MsckfNodelet::drainOutputsLocked() {
+  EstimatorOutput out;
+  while (estimator_->popOutput(&out)) publishOutputLocked(out);
+}
+
+void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
+  ++frames_out_;
+  last_output_ = out;
+  have_output_ = true;
+  if (out.just_initialized) NODELET_INFO("filter initialized at t = %.3f s", out.state.t_s);
+  if (out.health == Health::kDiverged) {
+    NODELET_ERROR("filter diverged at t = %.3f s (%s): resetting, re-initializing from a still scene", out.state.t_s,
+                  out.health_message.c_str());
+    resetLocked("divergence");
+    return;
+  }
+  if (!out.initialized) return;
+  const ImuState& s = out.state;
+  nav_msgs::OdometryPtr odom(new nav_msgs::Odometry);
+  stateToOdometry(s, out.P_imu, last_gyro_, gyro_var_, ros_.world_frame, ros_.imu_frame, odom.get());
+  odom_pub_.publish(odom);
+
+  geometry_msgs::PoseStamped pose;
+  pose.header = odom->header;
+  pose.pose = odom->pose.pose;
+  path_.header.stamp = odom->header.stamp;
+  path_.poses.push_back(pose);
+  if (path_.poses.size() > static_cast<std::size_t>(ros_.max_path_length))
+    path_.poses.erase(path_.poses.begin(), path_.poses.begin() + (path_.poses.size() - ros_.max_path_length));
+  if (path_pub_.getNumSubscribers() > 0) path_pub_.publish(path_);
+
+  if (points_pub_.getNumSubscribers() > 0) {
+    sensor_msgs::PointCloud2Ptr cloud(new sensor_msgs::PointCloud2);
+    pointsToCloud(out.points_in_w, s.t_s, ros_.world_frame, cloud.get());
+    points_pub_.publish(cloud);
+  }
+  if (ros_.publish_tf) {
+    std::vector<geometry_msgs::TransformStamped> tfs;
+    tfs.push_back(poseToTransform(s.q_w_b, s.p_b_in_w, s.t_s, ros_.world_frame, ros_.imu_frame));
+    tfs.push_back(poseToTransform(out.extrinsics.q_b_c, out.extrinsics.p_c_in_b, s.t_s, ros_.imu_frame,
+                                  ros_.camera_frame));
+    tf_->sendTransform(tfs);
+  }
+}
+
+void MsckfNodelet::publishImuRateOdomLocked() {
+  ImuState s;
+  if (!have_output_ || !estimator_->latestImuState(&s)) return;
+  nav_msgs::OdometryPtr odom(new nav_msgs::Odometry);
+  // Covariance of the last frame update: the propagated one is not exposed by the facade.
+  stateToOdometry(s, last_output_.P_imu, last_gyro_, gyro_var_, ros_.world_frame, ros_.imu_frame, odom.get());
+  odom_imu_pub_.publish(odom);
+}
+
+void MsckfNodelet::resetLocked(const std::string& why) {
+  ++resets_;
+  NODELET_WARN("resetting the filter: %s", why.c_str());
+  estimator_->reset();
+  imu_time_.reset();
+  frame_time_.reset();
+  path_.poses.clear();
+  have_output_ = false;
+}
+
+bool MsckfNodelet::resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_) {
+    res.success = false;
+    res.message = "not running (invalid configuration)";
+    return true;
+  }
+  resetLocked("reset service called");
+  res.success = true;
+  res.message = "filter reset; waiting for a still scene to re-initialize";
+  return true;
+}
+
+void MsckfNodelet::diagnosticsTimer(const ros::WallTimerEvent&) {
+  if (updater_) updater_->force_update();
+}
+
+void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const bool init = estimator_ && estimator_->initialized();
+  if (!running_) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "invalid configuration: not running");
+  } else if (have_output_ && last_output_.health == Health::kDiverged) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "diverged: " + last_output_.health_message);
+  } else if (!init) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not initialized (waiting for a still scene)");
+  } else {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "tracking");
+  }
+  stat.add("initialized", init);
+  stat.add("features used (last frame)", have_output_ ? last_output_.features_used : 0);
+  stat.add("update time ms (last frame)", have_output_ ? last_output_.timings.total_ms : 0.0);
+  stat.add("clones", have_output_ ? last_output_.clones : 0);
+  stat.add("health", have_output_ ? last_output_.health_message : std::string("no frame yet"));
+  stat.add("imu samples", imu_count_);
+  stat.add("imu dropped", imu_dropped_);
+  stat.add("frames in", frames_in_);
+  stat.add("frames out", frames_out_);
+  stat.add("frames dropped", frames_dropped_);
+  stat.add("frames missing upstream", frames_missing_);
+  stat.add("resets", resets_);
+  stat.add("last warning", last_warning_);
+}
+
+}  // namespace mono_msckf
+
+PLUGINLIB_EXPORT_CLASS(mono_msckf::MsckfNodelet, nodelet::Nodelet)
