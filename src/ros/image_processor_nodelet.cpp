@@ -83,6 +83,18 @@ void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg)
   PendingImage p;
   p.header = msg->header;
   p.t_s = msg->header.stamp.toSec() + config_.timeshift_cam_imu_s;
+  // cv_bridge trusts width/height/step: check them against the buffer before wrapping it.
+  const std::size_t need = static_cast<std::size_t>(msg->step) * msg->height;
+  if (msg->width == 0 || msg->height == 0 || msg->data.size() < need ||
+      (enc::isColor(msg->encoding) || enc::isMono(msg->encoding)
+           ? msg->step < msg->width * static_cast<std::uint32_t>(enc::numChannels(msg->encoding) *
+                                                                    enc::bitDepth(msg->encoding) / 8)
+           : false)) {
+    ++images_dropped_;
+    NODELET_ERROR_THROTTLE(2.0, "image at %.6f is malformed (%ux%u, step %u, %zu data bytes, encoding '%s'): dropped",
+                           p.t_s, msg->width, msg->height, msg->step, msg->data.size(), msg->encoding.c_str());
+    return;
+  }
   // 8-bit gray is used as is (shared, no copy); 8-bit color is converted; anything else is refused.
   try {
     if (msg->encoding == enc::MONO8) {

@@ -138,7 +138,14 @@ void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
   std::string warning;
   if (!estimator_->addFeatures(frame, &out, &warning)) {
     ++frames_dropped_;
-    NODELET_WARN_THROTTLE(1.0, "frame at %.6f dropped by the filter: %s", frame.t_s, warning.c_str());
+    if (out.health == Health::kDiverged) {
+      // The facade refuses frames once diverged until reset(): reset here, never stall.
+      NODELET_ERROR("filter diverged (%s): resetting, re-initializing from a still scene", out.health_message.c_str());
+      resetLocked("divergence");
+      frame_time_.check(frame.t_s);
+    } else {
+      NODELET_WARN_THROTTLE(1.0, "frame at %.6f dropped by the filter: %s", frame.t_s, warning.c_str());
+    }
   } else {
     if (!warning.empty()) NODELET_WARN_THROTTLE(1.0, "filter: %s", warning.c_str());
     if (out.frame_processed) publishOutputLocked(out);

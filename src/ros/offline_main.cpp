@@ -266,7 +266,13 @@ int main(int argc, char** argv) {
       const bool ok = estimator->addFeatures(frame, &out, &warning);
       ft.backend_ms += msSince(t0);
       if (!warning.empty()) warn("filter at " + std::to_string(t) + ": " + warning);
-      if (ok && out.frame_processed) handleOutput(out, &ft);
+      if (ok && out.frame_processed) {
+        handleOutput(out, &ft);
+      } else if (!ok && out.health == Health::kDiverged) {
+        ++resets;  // the facade refuses frames once diverged: reset, as the nodelet does
+        warn("filter diverged at " + std::to_string(t) + " (" + out.health_message + "): reset");
+        estimator->reset();
+      }
       while (estimator->popOutput(&out)) handleOutput(out, nullptr);
     } else {
       ++frames_bad;

@@ -1,0 +1,181 @@
+#!/usr/bin/env python3
+"""rostest: euroc.launch on a simulated EuRoC-format bag (scripts/simulate, 20 s of V2_01_easy's motion
+after 3 s standing still), played with --clock:
+  1. at 2x with a 3 s pause (SIGSTOP/SIGCONT of rosbag play) in the middle: the filter initializes
+     statically during the still start, ATE (SE(3)-aligned) is below ATE_BOUND_M, odom has
+     covariances, tf world->imu->cam0 and the path are published, no IMU sample is lost;
+  2. the same bag again at 5x: time jumps back (as when a bag loops), the nodelets reset and
+     re-initialize; IMU is never dropped; frames dropped when the CPU cannot keep up are logged
+     (counted in the diagnostics), and without drops the trajectory is the same;
+  3. both live trajectories agree with the offline runner's on the same bag (same algorithm).
+Measured figures are printed (they go to the README)."""
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import PointCloud2
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rostest_support as rs  # noqa: E402
+
+ATE_BOUND_M = 0.20          # 20 s rendered sequence, SE(3) alignment
+LIVE_VS_OFFLINE_M = 0.01    # same algorithm, same data: they must agree (measured ~1e-9 m)
+NS = "/mono_msckf"
+
+
+def log(msg):
+    sys.stdout.write(str(msg) + "\n")
+    sys.stdout.flush()
+
+
+class PipelineTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("pipeline_test", anonymous=True)
+        cls.seq = rs.ensure_sim_sequence(log)
+        cls.bag = os.path.join(cls.seq, "data.bag")
+        cls.gt = os.path.join(cls.seq, "mav0", "state_groundtruth_estimate0", "data.csv")
+        cls.odom = rs.OdomRecorder()
+        cls.lock = threading.Lock()
+        cls.path_len = 0
+        cls.clouds = 0
+        cls.diag = {}
+        rospy.Subscriber(NS + "/odom", Odometry, cls.odom.callback, queue_size=1000)
+        rospy.Subscriber(NS + "/path", Path, cls.on_path, queue_size=10)
+        rospy.Subscriber(NS + "/points", PointCloud2, cls.on_cloud, queue_size=10)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag, queue_size=10)
+        cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60))
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
+        cls.tmp = tempfile.mkdtemp(prefix="mono_msckf_rostest_")
+        # The nodelets are up when their outputs are advertised.
+        deadline = time.time() + 30
+        while time.time() < deadline:
+            topics = [t for t, _ in rospy.get_published_topics()]
+            if NS + "/odom" in topics and NS + "/features" in topics:
+                break
+            time.sleep(0.2)
+        time.sleep(1.0)  # subscriptions connect
+
+    @classmethod
+    def on_path(cls, msg):
+        with cls.lock:
+            cls.path_len = len(msg.poses)
+
+    @classmethod
+    def on_cloud(cls, msg):
+        with cls.lock:
+            cls.clouds += 1
+
+    @classmethod
+    def on_diag(cls, msg):
+        with cls.lock:
+            for s in msg.status:
+                if "filter" in s.name:
+                    cls.diag = {kv.key: kv.value for kv in s.values}
+                    cls.diag["_message"] = s.message
+
+    def play(self, rate, pause_at_s=None, pause_s=0.0):
+        cmd = ["rosbag", "play", "--clock", "-q", "-r", str(rate), self.bag]
+        t0 = time.time()
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if pause_at_s is not None:
+            time.sleep(pause_at_s)
+            p.send_signal(signal.SIGSTOP)  # paused: /clock and all topics stop
+            time.sleep(pause_s)
+            p.send_signal(signal.SIGCONT)
+        self.assertEqual(p.wait(timeout=180), 0, "rosbag play failed")
+        time.sleep(2.0)  # the last frames go through the pipeline
+        log("played %s at %.0fx in %.1f s wall" % (os.path.basename(self.bag), rate, time.time() - t0))
+        return self.odom.take()
+
+    def run_offline(self):
+        out = os.path.join(self.tmp, "offline")
+        res = subprocess.run([os.path.join(rs.ROOT, "scripts", "offline"), "--input", self.bag, "--out", out,
+                              "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
+        log(res.stdout[-1500:])
+        self.assertEqual(res.returncode, 0, "offline runner failed")
+        return rs.read_tum(os.path.join(out, "trajectory.tum"))
+
+    def first_image_time(self):
+        with open(os.path.join(self.seq, "mav0", "cam0", "data.csv")) as f:
+            for line in f:
+                if not line.startswith("#"):
+                    return int(line.split(",")[0]) * 1e-9
+        return 0.0
+
+    def test_pipeline(self):
+        t_first = self.first_image_time()
+
+        # 1. 2x with a pause in the middle.
+        live2 = self.play(2.0, pause_at_s=5.0, pause_s=3.0)
+        log("2x run: %d odometry messages" % len(live2))
+        self.assertGreater(len(live2), 100, "too few odometry messages at 2x")
+        t_init = live2[0][0] - t_first
+        log("first odometry %.2f s after the first image (still start lasts %.1f s)" % (t_init, rs.SIM_STILL_S))
+        self.assertLess(t_init, rs.SIM_STILL_S, "the filter did not initialize during the still start")
+        last = self.odom.last
+        self.assertIsNotNone(last)
+        self.assertEqual(last.header.frame_id, "world")
+        self.assertEqual(last.child_frame_id, "imu")
+        self.assertGreater(last.pose.covariance[0], 0.0, "odom pose covariance missing")
+        self.assertGreater(last.twist.covariance[0], 0.0, "odom twist covariance missing")
+        with self.lock:
+            path_len, clouds, diag = self.path_len, self.clouds, dict(self.diag)
+        log("path: %d poses; point clouds received: %d; diagnostics: %s" % (path_len, clouds, diag))
+        self.assertGreater(path_len, 0.9 * len(live2), "path not published (or too short)")
+        self.assertGreater(clouds, 0, "no point cloud published")
+        self.assertEqual(diag.get("initialized"), "True", "diagnostics do not report an initialized filter")
+        self.assertEqual(diag.get("imu dropped"), "0", "IMU samples were dropped")
+        world_imu = self.tf_buffer.lookup_transform("world", "imu", rospy.Time(0), rospy.Duration(2.0))
+        imu_cam = self.tf_buffer.lookup_transform("imu", "cam0", rospy.Time(0), rospy.Duration(2.0))
+        t = imu_cam.transform.translation
+        log("tf world->imu at %.3f; imu->cam0 translation (%.4f, %.4f, %.4f)" %
+            (world_imu.header.stamp.to_sec(), t.x, t.y, t.z))
+        # EuRoC cam0 sits at (-0.0216, -0.0647, 0.0098) m in the body frame (estimated online: 5 cm slack).
+        self.assertLess(abs(t.x + 0.0216) + abs(t.y + 0.0647) + abs(t.z - 0.0098), 0.05)
+
+        est = os.path.join(self.tmp, "live_2x.tum")
+        rs.write_tum(est, live2)
+        ate = rs.evaluate_ate(est, self.gt, log)
+        log("ATE (SE(3)) of the live 2x run: %.4f m (bound %.2f m)" % (ate, ATE_BOUND_M))
+
+        # 2. 5x: the time jump back resets both nodelets; the run must repeat.
+        live5 = self.play(5.0)
+        log("5x run: %d odometry messages" % len(live5))
+        with self.lock:
+            diag5 = dict(self.diag)
+        log("diagnostics after the 5x run: %s" % diag5)
+        self.assertGreaterEqual(int(diag5.get("resets", "0")), 1, "the time jump back did not reset the filter")
+        self.assertEqual(diag5.get("imu dropped"), "0", "IMU samples were dropped at 5x")
+
+        # 3. Offline runner on the same bag.
+        offline = self.run_offline()
+        d2, n2 = rs.max_position_difference(live2, offline)
+        d5, n5 = rs.max_position_difference(live5, offline)
+        log("live 2x vs offline: max position difference %.3g m over %d poses (offline %d, live %d)" %
+            (d2, n2, len(offline), len(live2)))
+        log("live 5x vs offline: max position difference %.3g m over %d poses (live %d)" % (d5, n5, len(live5)))
+        self.assertGreater(n2, 0.9 * len(offline))
+        self.assertLess(d2, LIVE_VS_OFFLINE_M)
+        missing5 = int(diag5.get("frames missing upstream", "0")) - int(diag.get("frames missing upstream", "0"))
+        log("frames missing (logged) at 5x: %d" % missing5)
+        if missing5 == 0:
+            self.assertLess(d5, LIVE_VS_OFFLINE_M)  # nothing dropped: the same run
+        else:
+            # This machine could not keep up: frames were dropped, and logged; IMU was not.
+            self.assertGreater(len(live5), 0.3 * len(offline), "the filter stopped at 5x")
+        self.assertLess(ate, ATE_BOUND_M, "ATE above the bound")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("mono_msckf", "pipeline", PipelineTest)
