@@ -51,9 +51,19 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
 }
 
 void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
-  std::lock_guard<std::mutex> lock(mutex_);
   if (!running_) return;
-  const ImuSample s = imuFromMsg(*msg);
+  inbox_.push(imuFromMsg(*msg));
+  std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
+  processReadyLocked();
+}
+
+void ImageProcessorNodelet::drainImuLocked() {
+  inbox_.drain(&batch_);
+  for (const ImuSample& s : batch_) handleImuLocked(s);
+}
+
+void ImageProcessorNodelet::handleImuLocked(const ImuSample& s) {
   if (!s.allFinite()) {
     ++imu_dropped_;
     NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
@@ -69,16 +79,34 @@ void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
       ++imu_dropped_;
       NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one: dropped", s.t_s);
       return;
-    case TimeGuard::Verdict::kOk:
+    case TimeGuard::Verdict::kOk: {
+      const int missing = imu_time_.missingBefore(config_.imu_rate_hz);
+      if (missing > 0) {
+        imu_missing_ += static_cast<std::size_t>(missing);
+        NODELET_WARN_THROTTLE(1.0, "IMU gap of %.3f s before %.6f (%d samples missing, %zu in total)",
+                              imu_time_.lastGap(), s.t_s, missing, imu_missing_);
+      }
       break;
+    }
   }
   frontend_->addImu(s);
-  processReadyLocked();
 }
 
 void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
-  std::lock_guard<std::mutex> lock(mutex_);
   if (!running_) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    imageLocked(msg);
+  }
+  // IMU that arrived while the image was processed and found the mutex taken.
+  while (!inbox_.empty()) {
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) break;  // the holder drains it
+    processReadyLocked();
+  }
+}
+
+void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
   ++images_in_;
   PendingImage p;
   p.header = msg->header;
@@ -152,7 +180,9 @@ void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg)
 }
 
 void ImageProcessorNodelet::processReadyLocked() {
-  while (!pending_.empty()) {
+  while (true) {
+    drainImuLocked();
+    if (pending_.empty()) return;
     const PendingImage& p = pending_.front();
     const bool covered = imu_time_.hasLast() && imu_time_.last() >= p.t_s;
     const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;

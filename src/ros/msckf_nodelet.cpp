@@ -65,9 +65,19 @@ void MsckfNodelet::onInit() {
 }
 
 void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
-  std::lock_guard<std::mutex> lock(mutex_);
   if (!running_) return;
-  const ImuSample s = imuFromMsg(*msg);
+  inbox_.push(imuFromMsg(*msg));
+  std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
+  drainImuLocked();
+}
+
+void MsckfNodelet::drainImuLocked() {
+  inbox_.drain(&batch_);
+  for (const ImuSample& s : batch_) handleImuLocked(s);
+}
+
+void MsckfNodelet::handleImuLocked(const ImuSample& s) {
   if (!s.allFinite()) {
     ++imu_dropped_;
     NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
@@ -84,8 +94,15 @@ void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
       ++imu_dropped_;
       NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one (%.6f): dropped", s.t_s, imu_time_.last());
       return;
-    case TimeGuard::Verdict::kOk:
+    case TimeGuard::Verdict::kOk: {
+      const int missing = imu_time_.missingBefore(config_.imu_rate_hz);
+      if (missing > 0) {
+        imu_missing_ += static_cast<std::size_t>(missing);
+        NODELET_WARN_THROTTLE(1.0, "IMU gap of %.3f s before %.6f (%d samples missing, %zu in total)",
+                              imu_time_.lastGap(), s.t_s, missing, imu_missing_);
+      }
       break;
+    }
   }
   ++imu_count_;
   last_gyro_ = s.gyro_rad_s;
@@ -101,8 +118,21 @@ void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
 }
 
 void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
-  std::lock_guard<std::mutex> lock(mutex_);
   if (!running_) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    featuresLocked(msg);
+  }
+  // IMU that arrived while the frame was processed and found the mutex taken.
+  while (!inbox_.empty()) {
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) break;  // the holder drains it
+    drainImuLocked();
+  }
+}
+
+void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
+  drainImuLocked();
   FeatureFrame frame;
   std::string why;
   if (!featuresFromMsg(*msg, &frame, &why)) {
@@ -152,6 +182,7 @@ void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
   }
   if (!warning.empty()) last_warning_ = warning;
   drainOutputsLocked();
+  drainImuLocked();  // samples that arrived while this frame was processed
 }
 
 void MsckfNodelet::drainOutputsLocked() {
@@ -254,6 +285,7 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("health", have_output_ ? last_output_.health_message : std::string("no frame yet"));
   stat.add("imu samples", imu_count_);
   stat.add("imu dropped", imu_dropped_);
+  stat.add("imu missing (gaps)", imu_missing_);
   stat.add("frames in", frames_in_);
   stat.add("frames out", frames_out_);
   stat.add("frames dropped", frames_dropped_);

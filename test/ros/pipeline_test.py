@@ -50,6 +50,7 @@ class PipelineTest(unittest.TestCase):
         cls.path_len = 0
         cls.clouds = 0
         cls.diag = {}
+        cls.diag_initialized_seen = False
         rospy.Subscriber(NS + "/odom", Odometry, cls.odom.callback, queue_size=1000)
         rospy.Subscriber(NS + "/path", Path, cls.on_path, queue_size=10)
         rospy.Subscriber(NS + "/points", PointCloud2, cls.on_cloud, queue_size=10)
@@ -83,9 +84,12 @@ class PipelineTest(unittest.TestCase):
                 if "filter" in s.name:
                     cls.diag = {kv.key: kv.value for kv in s.values}
                     cls.diag["_message"] = s.message
+                    cls.diag_initialized_seen |= cls.diag.get("initialized") == "True"
 
     def play(self, rate, pause_at_s=None, pause_s=0.0):
-        cmd = ["rosbag", "play", "--clock", "-q", "-r", str(rate), self.bag]
+        # --queue: rosbag play drops messages beyond its own outgoing queue (default 100) when a
+        # subscriber falls behind; 5 s of IMU at 200 Hz
+        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "-r", str(rate), self.bag]
         t0 = time.time()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         if pause_at_s is not None:
@@ -105,6 +109,10 @@ class PipelineTest(unittest.TestCase):
         log(res.stdout[-1500:])
         self.assertEqual(res.returncode, 0, "offline runner failed")
         return rs.read_tum(os.path.join(out, "trajectory.tum"))
+
+    def imu_count(self):
+        with open(os.path.join(self.seq, "mav0", "imu0", "data.csv")) as f:
+            return sum(1 for line in f if line.strip() and not line.startswith("#"))
 
     def first_image_time(self):
         with open(os.path.join(self.seq, "mav0", "cam0", "data.csv")) as f:
@@ -134,7 +142,7 @@ class PipelineTest(unittest.TestCase):
         log("path: %d poses; point clouds received: %d; diagnostics: %s" % (path_len, clouds, diag))
         self.assertGreater(path_len, 0.9 * len(live2), "path not published (or too short)")
         self.assertGreater(clouds, 0, "no point cloud published")
-        self.assertEqual(diag.get("initialized"), "True", "diagnostics do not report an initialized filter")
+        self.assertTrue(self.diag_initialized_seen, "diagnostics never reported an initialized filter")
         self.assertEqual(diag.get("imu dropped"), "0", "IMU samples were dropped")
         world_imu = self.tf_buffer.lookup_transform("world", "imu", rospy.Time(0), rospy.Duration(2.0))
         imu_cam = self.tf_buffer.lookup_transform("imu", "cam0", rospy.Time(0), rospy.Duration(2.0))
@@ -157,6 +165,14 @@ class PipelineTest(unittest.TestCase):
         log("diagnostics after the 5x run: %s" % diag5)
         self.assertGreaterEqual(int(diag5.get("resets", "0")), 1, "the time jump back did not reset the filter")
         self.assertEqual(diag5.get("imu dropped"), "0", "IMU samples were dropped at 5x")
+        n_imu = self.imu_count()
+        got2 = int(diag.get("imu samples", "0"))
+        got5 = int(diag5.get("imu samples", "0")) - got2
+        log("IMU samples received by the filter: 2x %d, 5x %d, in the bag %d; gaps: %s" %
+            (got2, got5, n_imu, diag5.get("imu missing (gaps)")))
+        self.assertEqual(got2, n_imu, "IMU samples lost at 2x")
+        self.assertEqual(got5, n_imu, "IMU samples lost at 5x")
+        self.assertEqual(diag5.get("imu missing (gaps)"), "0")
 
         # 3. Offline runner on the same bag.
         offline = self.run_offline()

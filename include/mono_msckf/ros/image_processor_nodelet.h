@@ -1,12 +1,14 @@
 // ImageProcessorNodelet: the front-end adapter. Camera image + IMU in; ImageFeatures on `features`
 // and a debug image on `tracking_image` (only drawn when someone subscribes) out.
 //
-// Threading: like MsckfNodelet, multi-threaded handles and ONE mutex (mutex_) that every callback
-// holds for its whole body; the Frontend is only touched with it held. An image waits (at most
+// Threading: like MsckfNodelet, multi-threaded handles and ONE mutex (mutex_) that guards the
+// Frontend and all state; image callbacks hold it for their whole body, IMU callbacks hand their
+// sample over through an ImuInbox and take mutex_ only if it is free (see imu_inbox.h). An image waits (at most
 // ros/max_imu_wait_s, at most ros/image_queue_size images) until the IMU covers its timestamp, so
 // the gyro prediction sees the same samples as in the offline runner whatever the thread timing.
 #pragma once
 
+#include <atomic>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -21,6 +23,7 @@
 
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/imu_inbox.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -41,19 +44,24 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   void imageCallback(const sensor_msgs::ImageConstPtr& msg);
 
   // With mutex_ held.
+  void imageLocked(const sensor_msgs::ImageConstPtr& msg);
+  void drainImuLocked();
+  void handleImuLocked(const ImuSample& s);
   void processReadyLocked();
   void processLocked(const PendingImage& p);
   void restartLocked(const std::string& why);
 
   std::mutex mutex_;
+  ImuInbox inbox_;
+  std::vector<ImuSample> batch_;
   PipelineConfig config_;
   AdapterOptions ros_;
   std::unique_ptr<Frontend> frontend_;
-  bool running_ = false;
+  std::atomic<bool> running_{false};
 
   TimeGuard imu_time_, image_time_;
   std::deque<PendingImage> pending_;
-  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, imu_dropped_ = 0;
+  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, imu_dropped_ = 0, imu_missing_ = 0;
 
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Subscriber image_sub_;

@@ -1,11 +1,13 @@
 // MsckfNodelet: the back-end adapter. IMU + ImageFeatures in; odom, path, points, tf, diagnostics out.
 //
-// Threading: subscriptions use the nodelet's multi-threaded handles, so a slow filter update never
-// holds back IMU delivery from the subscriber queue; ONE mutex (mutex_) guards the Estimator and
-// all adapter state below, and every callback (IMU, features, reset service, diagnostics) holds it
-// for its whole body. The Estimator itself is never touched without it.
+// Threading: subscriptions use the nodelet's multi-threaded handles; ONE mutex (mutex_) guards the
+// Estimator and all adapter state below. Features, reset-service and diagnostics callbacks hold it
+// for their whole body; IMU callbacks hand their sample over through an ImuInbox and take mutex_
+// only if it is free (imu_inbox.h), so an IMU callback never blocks a manager thread behind a
+// filter update. The Estimator itself is never touched without mutex_.
 #pragma once
 
+#include <atomic>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -22,6 +24,7 @@
 #include "mono_msckf/ImageFeatures.h"
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/imu_inbox.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -40,16 +43,21 @@ class MsckfNodelet : public nodelet::Nodelet {
   void produceDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat);
 
   // Everything below runs with mutex_ held.
+  void featuresLocked(const ImageFeaturesConstPtr& msg);
+  void drainImuLocked();
+  void handleImuLocked(const ImuSample& s);
   void resetLocked(const std::string& why);
   void drainOutputsLocked();
   void publishOutputLocked(const EstimatorOutput& out);
   void publishImuRateOdomLocked();
 
   std::mutex mutex_;
+  ImuInbox inbox_;
+  std::vector<ImuSample> batch_;
   PipelineConfig config_;
   AdapterOptions ros_;
   std::unique_ptr<Estimator> estimator_;
-  bool running_ = false;  // false when the configuration was invalid: the nodelet stays inert
+  std::atomic<bool> running_{false};  // false when the configuration was invalid: the nodelet stays inert
 
   TimeGuard imu_time_, frame_time_;
   Vec3 last_gyro_ = Vec3::Zero();
@@ -58,7 +66,7 @@ class MsckfNodelet : public nodelet::Nodelet {
 
   // Counters for diagnostics and logs.
   std::size_t imu_count_ = 0, imu_dropped_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0, imu_missing_ = 0;
   EstimatorOutput last_output_;
   bool have_output_ = false;
   std::string last_warning_;
