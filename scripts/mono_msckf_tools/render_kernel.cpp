@@ -9,6 +9,7 @@
 // Gaussian image noise (counter-based hash, deterministic per seed and pixel).
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace {
 
@@ -28,9 +29,24 @@ inline float gauss(uint64_t seed, uint64_t idx) {
   return (s * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
 }
 
+// floor without a libm call (the kernel calls it 6 times per pixel)
+inline int ifloor(float x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i) ? 1 : 0);
+}
+
+// log2 to ~0.01 (enough to pick a mip level): exponent bits + a quadratic on the mantissa
+inline float fast_log2(float x) {
+  union { float f; uint32_t i; } u = {x};
+  const float e = static_cast<float>(static_cast<int>((u.i >> 23) & 0xff) - 128);
+  u.i = (u.i & 0x007fffff) | 0x3f800000;  // mantissa in [1, 2)
+  const float m = u.f;
+  return e + (-0.34484843f * m + 2.02466578f) * m - 0.67487759f;
+}
+
 inline float bilinear(const uint8_t* atlas, int atlas_w, float x, float y) {
-  const int x0 = static_cast<int>(std::floor(x));
-  const int y0 = static_cast<int>(std::floor(y));
+  const int x0 = ifloor(x);
+  const int y0 = ifloor(y);
   const float fx = x - x0, fy = y - y0;
   const uint8_t* p = atlas + static_cast<long>(y0) * atlas_w + x0;
   const float a = p[0] + fx * (p[1] - p[0]);
@@ -38,7 +54,9 @@ inline float bilinear(const uint8_t* atlas, int atlas_w, float x, float y) {
   return a + fy * (b - a);
 }
 
-inline float wrapf(float c, float size) { return c - size * std::floor(c / size); }
+inline float wrapf(float c, float size, float inv_size) {
+  return c - size * static_cast<float>(ifloor(c * inv_size));
+}
 
 }  // namespace
 
@@ -52,43 +70,60 @@ extern "C" int mono_msckf_render(
     float global_gain, float noise_sigma, uint64_t noise_seed, float* t_out, int16_t* sid_out,
     uint8_t* out) {
   const double ox = o[0], oy = o[1], oz = o[2];
-#pragma omp parallel for schedule(dynamic, 8)
+#pragma omp parallel for schedule(dynamic, 8) if (h * w > 100000)
   for (int r = 0; r < h; ++r) {
+    // Pass 1 over the row: world ray, its inverse, and the room exit (the camera is inside).
+    std::vector<double> dir(3 * w), inv(3 * w), tbest(w);
+    std::vector<int> sidv(w);
     for (int c = 0; c < w; ++c) {
-      const long i = static_cast<long>(r) * w + c;
-      const float* ray = rays + 3 * i;
-      const double d[3] = {R[0] * ray[0] + R[1] * ray[1] + R[2] * ray[2],
-                           R[3] * ray[0] + R[4] * ray[1] + R[5] * ray[2],
-                           R[6] * ray[0] + R[7] * ray[1] + R[8] * ray[2]};
-      const double inv[3] = {1.0 / d[0], 1.0 / d[1], 1.0 / d[2]};
+      const float* ray = rays + 3 * (static_cast<long>(r) * w + c);
+      double* d = &dir[3 * c];
+      double* iv = &inv[3 * c];
+      d[0] = R[0] * ray[0] + R[1] * ray[1] + R[2] * ray[2];
+      d[1] = R[3] * ray[0] + R[4] * ray[1] + R[5] * ray[2];
+      d[2] = R[6] * ray[0] + R[7] * ray[1] + R[8] * ray[2];
       double t = 1e30;
       int sid = 0;
       for (int a = 0; a < 3; ++a) {
+        iv[a] = d[a] != 0.0 ? 1.0 / d[a] : 1e300;
         if (d[a] == 0.0) continue;
-        const double ta = ((d[a] > 0 ? room_max[a] : room_min[a]) - o[a]) * inv[a];
+        const double ta = ((d[a] > 0 ? room_max[a] : room_min[a]) - o[a]) * iv[a];
         if (ta < t) { t = ta; sid = 2 * a + (d[a] > 0 ? 1 : 0); }
       }
-      for (int b = 0; b < n_boxes; ++b) {
-        const int* rect = box_rect + 4 * b;  // r0, r1, c0, c1
-        if (r < rect[0] || r >= rect[1] || c < rect[2] || c >= rect[3]) continue;
-        double tn = -1e30, tf = 1e30;
+      tbest[c] = t;
+      sidv[c] = sid;
+    }
+    // Pass 2: each box whose projected window covers this row, over its columns only.
+    for (int b = 0; b < n_boxes; ++b) {
+      const int* rect = box_rect + 4 * b;  // r0, r1, c0, c1
+      if (r < rect[0] || r >= rect[1]) continue;
+      const double lo[3] = {box_min[3 * b] - ox, box_min[3 * b + 1] - oy, box_min[3 * b + 2] - oz};
+      const double hi[3] = {box_max[3 * b] - ox, box_max[3 * b + 1] - oy, box_max[3 * b + 2] - oz};
+      const int c1 = rect[3] < w ? rect[3] : w;
+      for (int c = rect[2] > 0 ? rect[2] : 0; c < c1; ++c) {
+        const double* iv = &inv[3 * c];
+        double tn = -1e30, tf = tbest[c];
         int an = 0;
         for (int a = 0; a < 3; ++a) {
-          const double lo = box_min[3 * b + a] - o[a], hi = box_max[3 * b + a] - o[a];
-          if (d[a] == 0.0) {
-            if (lo > 0 || hi < 0) { tn = 1e30; break; }
-            continue;
-          }
-          double t1 = lo * inv[a], t2 = hi * inv[a];
-          if (t1 > t2) { const double s = t1; t1 = t2; t2 = s; }
+          double t1 = lo[a] * iv[a], t2 = hi[a] * iv[a];
+          if (t1 > t2) { const double sw = t1; t1 = t2; t2 = sw; }
           if (t1 > tn) { tn = t1; an = a; }
           if (t2 < tf) tf = t2;
         }
-        if (tn <= tf && tn > 0 && tn < t) {
-          t = tn;
-          sid = 6 * (b + 1) + 2 * an + (d[an] < 0 ? 1 : 0);
+        // entry before the exit, in front of the camera, closer than what was hit so far
+        if (tn <= tf && tn > 0 && tn < tbest[c]) {
+          tbest[c] = tn;
+          sidv[c] = 6 * (b + 1) + 2 * an + (dir[3 * c + an] < 0 ? 1 : 0);
         }
       }
+    }
+    // Pass 3: texture coordinates, mip level, trilinear lookup, shading.
+    for (int c = 0; c < w; ++c) {
+      const long i = static_cast<long>(r) * w + c;
+      const double* d = &dir[3 * c];
+      // the room bounds every ray; anything else is a degenerate pose: keep coordinates bounded
+      const double t = (tbest[c] > 0.0 && tbest[c] < 1e6) ? tbest[c] : 1.0;
+      const int sid = sidv[c];
       const int axis = (sid % 6) / 2;
       const double X = ox + t * d[0], Y = oy + t * d[1], Z = oz + t * d[2];
       const double u = axis == 0 ? Y : X;
@@ -98,23 +133,28 @@ extern "C" int mono_msckf_render(
       const double cv = v * it + off_v[sid];
       const float cosv = static_cast<float>(std::fabs(d[axis])) / ray_norm[i];
       const float foot = static_cast<float>(t) * ray_norm[i] * alpha[i] /
-                         std::sqrt(cosv > 0.03f ? cosv : 0.03f);
-      float lod = std::log2(std::fmax(foot * it, 1e-6f)) + lod_bias;
-      int l0 = static_cast<int>(std::floor(lod));
+                         std::sqrt(cosv > 0.03f ? cosv : 0.03f);  // sqrtss, no libm call
+      const float ratio = foot * it;
+      float lod = fast_log2(ratio > 1e-6f ? ratio : 1e-6f) + lod_bias;
+      int l0 = ifloor(lod);
       if (l0 < 0) l0 = 0;
       if (l0 > n_levels - 2) l0 = n_levels - 2;
       float frac = lod - l0;
       frac = frac < 0 ? 0 : (frac > 1 ? 1 : frac);
       const int tx = tex_id[sid];
       float val = 0;
-      for (int k = 0; k < 2; ++k) {
+      // one lookup where the blend weight is (nearly) 0 or 1, e.g. wherever texels are magnified
+      const int k_first = frac >= 0.996f ? 1 : 0;
+      const int k_end = frac <= 0.004f ? 1 : 2;
+      for (int k = k_first; k < k_end; ++k) {
         const int lv = l0 + k;
-        const float s = std::ldexp(1.0f, -lv);
+        const float s = 1.0f / static_cast<float>(1 << lv);
         const float size = static_cast<float>(tile_size >> lv);
-        const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu * s), size) - 0.5f;
-        const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv * s), size) - 0.5f;
+        const float inv_size = 1.0f / size;
+        const float mx = tile_x[lv * n_tex + tx] + wrapf(static_cast<float>(cu) * s, size, inv_size) - 0.5f;
+        const float my = tile_y[lv * n_tex + tx] + wrapf(static_cast<float>(cv) * s, size, inv_size) - 0.5f;
         const float sample = bilinear(atlas, atlas_w, mx, my);
-        val = k == 0 ? sample : val + frac * (sample - val);
+        val = (k == k_first) ? sample : val + frac * (sample - val);
       }
       float g = val * surf_gain[sid] * vignette[i] * global_gain;
       if (noise_sigma > 0) g += noise_sigma * gauss(noise_seed, static_cast<uint64_t>(i));

@@ -54,6 +54,7 @@ struct Estimator::Impl {
     outputs.clear();
     state = FilterState();
     state.estimate_extrinsics = opt.estimate_extrinsics;
+    state.use_fej = opt.use_fej;
     state.extrinsics = opt.extrinsics;
     initialized = false;
     diverged = false;
@@ -65,6 +66,8 @@ struct Estimator::Impl {
   // Full covariance from the IMU block and the extrinsic prior; no clones.
   void startFilter(const ImuState& x, const Mat15& P_imu) {
     state.imu = x;
+    state.v_fej = x.v_b_in_w;
+    state.p_fej = x.p_b_in_w;
     state.clones.clear();
     state.P = Eigen::MatrixXd::Zero(state.cloneStart(), state.cloneStart());
     state.P.topLeftCorner<15, 15>() = P_imu;
@@ -159,12 +162,14 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   // Camera poses of every clone once per frame.
   std::vector<CameraPose> clone_cams(state.clones.size());
   for (std::size_t k = 0; k < state.clones.size(); ++k) clone_cams[k] = cameraPose(state.clones[k], state.extrinsics);
-  int used = 0;
+  int used = 0, used_tracked = 0;
   ProjectedFeature pf;
   for (const UpdateCandidate& c : cands) {
     const FeatureTrack* t = features.find(c.id);
     bool ok = false;
-    if (t != nullptr && used < opt.max_features_per_update) {
+    const bool budget = used < opt.max_features_per_update &&
+                        (c.lost || used_tracked < opt.max_tracked_features_per_update);
+    if (t != nullptr && budget) {
       const std::size_t n_use = c.lost ? t->clone_ids.size() : t->clone_ids.size() - 1;
       cams.clear();
       uv.clear();
@@ -177,6 +182,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         uv.push_back(t->uv[i]);
       }
       if (static_cast<int>(idx.size()) >= opt.min_track_length) {
+        ++out->candidates;
         TriangulationOutput to;
         const auto t0 = Clock::now();
         const TriangulationResult tr = triangulate(cams, uv, tri, &to);
@@ -188,7 +194,13 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
             accepted.push_back(pf);
             out->points_in_w.push_back(to.p_in_w);
             ++used;
+            if (!c.lost) ++used_tracked;
+          } else {
+            ++out->rejected_gate;
           }
+        } else {
+          ++out->rejected_triangulation;
+          if (tr == TriangulationResult::kSmallParallax) ++out->rejected_parallax;
         }
       }
     }
@@ -245,7 +257,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   out->timings.prune_ms = msSince(t0);
 
   std::string msg;
-  out->health = checkHealth(state, opt, &msg);
+  out->health = checkHealth(state, opt, &msg, next_clone_id % static_cast<std::uint64_t>(opt.psd_check_period_frames) == 0);
   out->health_message = msg;
   if (out->health == Health::kDiverged) {
     diverged = true;

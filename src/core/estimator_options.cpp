@@ -38,6 +38,7 @@ std::string EstimatorOptions::validate() const {
   if (!pos(keyframe_min_rotation_rad)) return "keyframe_min_rotation_rad must be > 0";
   if (max_map_features < 10) return "max_map_features must be >= 10";
   if (max_features_per_update < 1) return "max_features_per_update must be >= 1";
+  if (max_tracked_features_per_update < 1) return "max_tracked_features_per_update must be >= 1";
   if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
   if (!pos(min_depth_m)) return "min_depth_m must be > 0";
   if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
@@ -47,6 +48,7 @@ std::string EstimatorOptions::validate() const {
   if (still_min_frames < 2) return "still_min_frames must be >= 2";
   if (still_min_tracked_features < 1) return "still_min_tracked_features must be >= 1";
   if (!pos(still_max_imu_gap_s)) return "still_max_imu_gap_s must be > 0";
+  if (!pos(still_max_window_s)) return "still_max_window_s must be > 0";
   if (!pos(still_max_accel_std_m_s2)) return "still_max_accel_std_m_s2 must be > 0";
   if (!pos(still_max_gyro_std_rad_s)) return "still_max_gyro_std_rad_s must be > 0";
   if (!pos(init_roll_pitch_std_rad)) return "init_roll_pitch_std_rad must be > 0";
@@ -61,6 +63,7 @@ std::string EstimatorOptions::validate() const {
   if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
   if (!pos(max_gyro_bias_rad_s)) return "max_gyro_bias_rad_s must be > 0";
   if (!pos(max_accel_bias_m_s2)) return "max_accel_bias_m_s2 must be > 0";
+  if (psd_check_period_frames < 1) return "psd_check_period_frames must be >= 1";
   return "";
 }
 
@@ -77,18 +80,19 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
      << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
      << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px
-     << "  chi2_multiplier: " << chi2_multiplier << "\n"
+     << "  chi2_multiplier: " << chi2_multiplier << "  use_fej: " << use_fej << "\n"
      << "  max_clones: " << max_clones << "  max_track_length: " << max_track_length
      << "  min_track_length: " << min_track_length << "  pruning: " << toString(pruning) << "\n"
      << "  keyframe_min_translation_m: " << keyframe_min_translation_m
      << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
-     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update << "\n"
+     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update
+     << "  max_tracked_features_per_update: " << max_tracked_features_per_update << "\n"
      << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
      << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"
      << "  still_max_displacement_px: " << still_max_displacement_px << "  still_min_frames: " << still_min_frames
      << "  still_min_tracked_features: " << still_min_tracked_features
-     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "\n"
+     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "  still_max_window_s: " << still_max_window_s << "\n"
      << "  still_max_accel_std_m_s2: " << still_max_accel_std_m_s2
      << "  still_max_gyro_std_rad_s: " << still_max_gyro_std_rad_s << "\n"
      << "  init std: roll_pitch_rad " << init_roll_pitch_std_rad << " yaw_rad " << init_yaw_std_rad << " pos_m "
@@ -97,7 +101,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
      << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
      << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s
-     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "\n";
+     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "  psd_check_period_frames: " << psd_check_period_frames
+     << "\n";
 }
 
 }  // namespace mono_msckf

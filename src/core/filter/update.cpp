@@ -27,7 +27,9 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
   const int cf = 6 * nb;
   ObservationJacobian J;
   for (int i = 0; i < m; ++i) {
-    if (!observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)) return false;
+    const bool ok = s.use_fej ? observeFej(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)
+                              : observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J);
+    if (!ok) return false;
     A.block<2, 6>(2 * i, 6 * (ext_blocks + i)) = J.H_clone;
     if (ext_blocks) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
     A.block<2, 3>(2 * i, cf) = J.H_feature;
@@ -94,24 +96,36 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
 }
 
 bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
-                      Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
-  const int n = static_cast<int>(P->rows());
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
   const int nc = static_cast<int>(T.cols());
-  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'.
-  Eigen::MatrixXd PHt;
-  PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
-  Eigen::MatrixXd S;
-  S.noalias() = T * PHt.middleRows(c0, nc);
+  const int k = upper_triangular && T.rows() == T.cols() ? nc : -1;
+  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
+  const int rows = static_cast<int>(T.rows());
+  Eigen::MatrixXd PHt(P->rows(), rows);
+  if (k == nc) {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
+  } else {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
+  }
+  Eigen::MatrixXd S(rows, rows);
+  if (k == nc) {
+    S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
+  } else {
+    S.noalias() = T * PHt.middleRows(c0, nc);
+  }
   S.diagonal().array() += sigma2;
-  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(S);  // in place: S = L L'
   if (llt.info() != Eigen::Success) return false;
-  // K = P H' S^-1, computed as (S^-1 H P)'.
-  const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());
-  *dx = Kt.transpose() * r;
-  // P <- P - K S K' = P - K (P H')'  ; then symmetrize (the rounding of the subtraction only).
-  P->noalias() -= Kt.transpose() * PHt.transpose();
-  *P = 0.5 * (*P + P->transpose()).eval();
-  (void)n;
+  // With X = L^-1 (P H')':  K S K' = X' X and dx = K r = X' (L^-1 r). One triangular solve and a
+  // symmetric rank-k update instead of forming K: about half the flops of the textbook form.
+  Eigen::MatrixXd X = PHt.transpose();
+  llt.matrixL().solveInPlace(X);
+  Eigen::VectorXd y = r;
+  llt.matrixL().solveInPlace(y);
+  dx->noalias() = X.transpose() * y;
+  P->selfadjointView<Eigen::Lower>().rankUpdate(X.transpose(), -1.0);
+  // Mirror the updated lower triangle: P stays exactly symmetric.
+  P->triangularView<Eigen::StrictlyUpper>() = P->transpose();
   return true;
 }
 
@@ -156,7 +170,7 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
   }
   st.rows_after_qr = static_cast<int>(T.rows());
   Eigen::VectorXd dx;
-  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx);
+  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx, rows > n_non_imu);
   if (ok) injectErrorState(dx, s);
   if (stats) *stats = st;
   return ok;
