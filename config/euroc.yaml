@@ -39,9 +39,10 @@ frontend:
     max_features: 150         # features in the whole image at most [count]
     min_features_per_cell: 4  # a cell with fewer live tracks is refilled [count]
     min_distance_px: 20.0     # minimum distance between two features [px]
-    quality_level: 0.01       # corner response >= this * best response of the cell [ratio]
+    quality_level: 0.001      # corner response >= this * best response of the cell [ratio]
     block_size_px: 3          # structure-tensor window [px]
     border_px: 8              # no detection closer than this to the image edge [px]
+    pyramid_level: 1          # 0: corner response at full resolution; 1: on the half-resolution image
   klt:                        # pyramidal Lucas-Kanade tracking, seeded by the gyro rotation
     window_px: 21             # square search window at every level [px]
     pyramid_levels: 3         # levels including full resolution [count]
@@ -61,11 +62,12 @@ frontend:
     seed: 12345               # random seed (deterministic results) [integer >= 0]
   orb_gate:                   # ORB descriptor distance gate (paper section 5)
     enabled: true             # false = the paper's "no gate" baseline [bool]
-    matched_peak: 18.5        # peak of the matched-pair Hamming distance distribution [bits]
-    matched_sigma: 12.0       # its spread [bits]
-    unmatched_peak: 124.7     # peak of the unmatched-pair distribution [bits]
-    unmatched_sigma: 21.8     # its spread [bits]
-    blur_sigma_px: 2.0        # Gaussian smoothing before the binary tests [px]
+    orientation: gyro         # pattern orientation: none (upright) | intensity_centroid (ORB) | gyro (in-image roll from the gyro)
+    matched_peak: 8.0         # peak of the matched-pair Hamming distance distribution [bits]
+    matched_sigma: 6.8        # its spread [bits]
+    unmatched_peak: 127.0     # peak of the unmatched-pair distribution [bits]
+    unmatched_sigma: 32.0     # its spread [bits]
+    box_px: 5                 # side of the box whose sums the binary tests compare (odd) [px]
   equalization: none          # none | histogram | clahe (image equalization before tracking)
   clahe_clip_limit: 2.0       # CLAHE contrast limit (only with equalization: clahe) [unitless]
   use_gyro_prediction: true   # seed KLT with the gyro-predicted feature position [bool]
@@ -93,15 +95,17 @@ estimator:
   # Measurement model
   pixel_noise_std_px: 1.0            # std of one image coordinate [px]
   chi2_multiplier: 1.0               # feature gate: r' S^-1 r < multiplier * chi2_0.95(dof) [unitless]
+  use_fej: false                     # first-estimate Jacobians for propagation and clones [bool]
   # Sliding window and track management (paper 6.3)
   max_clones: 20                     # window size: camera clones kept [count]
   max_track_length: 20               # a track this long is used while still tracked [frames]
   min_track_length: 3                # observations needed to use a feature [frames]
-  pruning: oldest                    # oldest | keyframe: which clone leaves a full window
+  pruning: keyframe                  # oldest | keyframe: which clone leaves a full window
   keyframe_min_translation_m: 0.05   # keyframe pruning: a clone closer than this ... [m]
   keyframe_min_rotation_rad: 0.035   # ... and turned less than this is redundant [rad]
   max_map_features: 3000             # tracks kept at most (bounded memory) [count]
-  max_features_per_update: 400       # features used in one update at most [count]
+  max_features_per_update: 400       # features used in one update at most (hard cap) [count]
+  max_tracked_features_per_update: 25  # still-tracked tracks at max length used per frame at most; the rest wait a frame [count]
   # Triangulation
   min_parallax_rad: 0.01             # largest ray angle between two observations must exceed this [rad]
   min_depth_m: 0.2                   # point depth in every observing camera at least [m]
@@ -110,9 +114,10 @@ estimator:
   triangulation_max_iterations: 10   # Gauss-Newton iterations [count]
   # Static initialization (paper Algorithm 1)
   still_max_displacement_px: 0.8     # max feature motion between frames to call the scene still [px]
-  still_min_frames: 20               # consecutive still frames before initializing [frames]
+  still_min_frames: 30               # consecutive still frames before initializing [frames]
   still_min_tracked_features: 20     # fewer tracked features: cannot judge motion [count]
   still_max_imu_gap_s: 0.05          # a longer IMU gap in the still interval: wait [s]
+  still_max_window_s: 3.0            # IMU averaged over at most the last this much of the still interval [s]
   still_max_accel_std_m_s2: 2.0      # accel std beyond this: not still (rotor vibration ~0.5) [m/s^2]
   still_max_gyro_std_rad_s: 0.1      # gyro std beyond this: not still [rad/s]
   init_roll_pitch_std_rad: 0.02      # initial std of roll and pitch [rad]
@@ -129,6 +134,7 @@ estimator:
   max_speed_m_s: 30.0                # [m/s]
   max_gyro_bias_rad_s: 0.5           # [rad/s]
   max_accel_bias_m_s2: 3.0           # [m/s^2]
+  psd_check_period_frames: 10        # full covariance (LDLT) check every N frames; finiteness every frame [frames]
 
 # --- ROS adapters (nodelets only; all optional, defaults shown) --------------------------------------
 ros:

@@ -223,7 +223,7 @@ TEST(PipelineConfig, InvalidValuesAreNamed) {
       {"max_features: 150", "max_features: 150.5", "'frontend/detector/max_features' must be an integer"},
       {"max_features: 150", "max_features: -3", "max_features"},
       {"method: two_point", "method: three_point", "'frontend/ransac/method' must be one of"},
-      {"pruning: oldest", "pruning: newest", "'estimator/pruning' must be one of"},
+      {"pruning: keyframe", "pruning: newest", "'estimator/pruning' must be one of"},
       {"max_clones: 20", "max_clones: 2", "max_clones"},
       {"gyroscope_noise_density: 1.6968e-04", "gyroscope_noise_density: -1", "gyro"},
       {"resolution: [752, 480]", "resolution: [752]", "'camera/resolution' must have 2 numbers"},
@@ -258,4 +258,25 @@ TEST(PipelineConfig, AslFolderCalibrationOverridesTheConfig) {
   ASSERT_TRUE(applyAslCalibration("/nonexistent", &cfg, &applied, &err));
   EXPECT_TRUE(applied.empty());
   EXPECT_DOUBLE_EQ(cfg.camera.intrinsics[0], before.camera.intrinsics[0]);
+}
+
+// config/euroc.yaml holds the component owners' measured defaults: a default changed in the code
+// without the config (or the other way round) shows up here, field by field.
+TEST(PipelineConfig, EurocYamlEqualsTheComponentDefaults) {
+  PipelineConfig cfg;
+  std::string err;
+  ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
+  std::ostringstream loaded, defaults;
+  cfg.frontend.print(loaded);
+  FrontendOptions().print(defaults);
+  EXPECT_EQ(loaded.str(), defaults.str());
+  EstimatorOptions def;
+  // Calibration-derived fields come from camera/ and imu/, not from the estimator defaults.
+  def.extrinsics = cfg.estimator.extrinsics;
+  def.focal_length_px = cfg.estimator.focal_length_px;
+  def.propagator.noise = cfg.estimator.propagator.noise;
+  std::ostringstream le, de;
+  cfg.estimator.print(le);
+  def.print(de);
+  EXPECT_EQ(le.str(), de.str());
 }

@@ -146,6 +146,7 @@ void readFrontend(ParamReader* r, FrontendOptions* f) {
   r->required("frontend/detector/quality_level", &d.quality_level);
   r->required("frontend/detector/block_size_px", &d.block_size_px);
   r->required("frontend/detector/border_px", &d.border_px);
+  r->required("frontend/detector/pyramid_level", &d.pyramid_level);
 
   KltOptions& k = f->klt;
   r->required("frontend/klt/window_px", &k.window_px);
@@ -176,11 +177,16 @@ void readFrontend(ParamReader* r, FrontendOptions* f) {
 
   OrbGateOptions& g = f->orb_gate;
   r->required("frontend/orb_gate/enabled", &g.enabled);
+  readEnum<OrbOrientation>(r, "frontend/orb_gate/orientation",
+                           {{"none", OrbOrientation::kNone},
+                            {"intensity_centroid", OrbOrientation::kIntensityCentroid},
+                            {"gyro", OrbOrientation::kGyro}},
+                           &g.orientation);
   r->required("frontend/orb_gate/matched_peak", &g.matched_peak);
   r->required("frontend/orb_gate/matched_sigma", &g.matched_sigma);
   r->required("frontend/orb_gate/unmatched_peak", &g.unmatched_peak);
   r->required("frontend/orb_gate/unmatched_sigma", &g.unmatched_sigma);
-  r->required("frontend/orb_gate/blur_sigma_px", &g.blur_sigma_px);
+  r->required("frontend/orb_gate/box_px", &g.box_px);
 
   readEnum<FrontendOptions::Equalization>(r, "frontend/equalization",
                                           {{"none", FrontendOptions::Equalization::kNone},
@@ -217,6 +223,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
 
   r->required("estimator/pixel_noise_std_px", &e->pixel_noise_std_px);
   r->required("estimator/chi2_multiplier", &e->chi2_multiplier);
+  r->required("estimator/use_fej", &e->use_fej);
 
   r->required("estimator/max_clones", &e->max_clones);
   r->required("estimator/max_track_length", &e->max_track_length);
@@ -227,6 +234,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/keyframe_min_rotation_rad", &e->keyframe_min_rotation_rad);
   readSize(r, "estimator/max_map_features", &e->max_map_features);
   r->required("estimator/max_features_per_update", &e->max_features_per_update);
+  r->required("estimator/max_tracked_features_per_update", &e->max_tracked_features_per_update);
 
   r->required("estimator/min_parallax_rad", &e->min_parallax_rad);
   r->required("estimator/min_depth_m", &e->min_depth_m);
@@ -238,6 +246,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/still_min_frames", &e->still_min_frames);
   r->required("estimator/still_min_tracked_features", &e->still_min_tracked_features);
   r->required("estimator/still_max_imu_gap_s", &e->still_max_imu_gap_s);
+  r->required("estimator/still_max_window_s", &e->still_max_window_s);
   r->required("estimator/still_max_accel_std_m_s2", &e->still_max_accel_std_m_s2);
   r->required("estimator/still_max_gyro_std_rad_s", &e->still_max_gyro_std_rad_s);
   r->required("estimator/init_roll_pitch_std_rad", &e->init_roll_pitch_std_rad);
@@ -254,6 +263,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/max_speed_m_s", &e->max_speed_m_s);
   r->required("estimator/max_gyro_bias_rad_s", &e->max_gyro_bias_rad_s);
   r->required("estimator/max_accel_bias_m_s2", &e->max_accel_bias_m_s2);
+  r->required("estimator/psd_check_period_frames", &e->psd_check_period_frames);
 }
 
 }  // namespace
