@@ -39,7 +39,7 @@ if(MONO_MSCKF_HAVE_PIPELINE)
 
   # Offline runner: bag or ASL folder in, trajectory and timing out, no roscore.
   add_executable(offline ${PROJECT_SOURCE_DIR}/src/ros/offline_main.cpp)
-  target_link_libraries(offline mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
+  target_link_libraries(offline mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES} Threads::Threads)
   add_dependencies(offline ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
   set_target_properties(offline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MONO_MSCKF_BIN_DIR})
   target_compile_definitions(offline PRIVATE MONO_MSCKF_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/euroc.yaml")

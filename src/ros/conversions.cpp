@@ -1,5 +1,6 @@
 #include "mono_msckf/ros/conversions.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <sensor_msgs/point_cloud2_iterator.h>

@@ -11,6 +11,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <thread>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -137,6 +141,64 @@ class Progress {
   Clock::time_point last_ = Clock::now() - std::chrono::seconds(1);
 };
 
+// Decodes images on a second thread, a few frames ahead: PNG decoding of an ASL folder costs about
+// as much as the front-end, and the runner should measure the pipeline, not the PNG library.
+class Prefetcher {
+ public:
+  struct Item {
+    double t_s = 0.0;
+    cv::Mat gray;
+    std::string warning;
+  };
+  Prefetcher(SequenceReader* reader, std::size_t depth) : reader_(reader), depth_(depth) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~Prefetcher() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // Next frame in order; false at the end.
+  bool next(Item* item) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [this] { return !queue_.empty() || done_; });
+    if (queue_.empty()) return false;
+    *item = std::move(queue_.front());
+    queue_.pop_front();
+    cv_.notify_all();
+    return true;
+  }
+
+ private:
+  void run() {
+    while (true) {
+      Item item;
+      const bool more = reader_->next(&item.t_s, &item.gray, &item.warning);
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (!more) {
+        done_ = true;
+        cv_.notify_all();
+        return;
+      }
+      cv_.wait(lock, [this] { return queue_.size() < depth_ || stop_; });
+      if (stop_) return;
+      queue_.push_back(std::move(item));
+      cv_.notify_all();
+    }
+  }
+
+  SequenceReader* reader_;
+  std::size_t depth_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Item> queue_;
+  bool done_ = false, stop_ = false;
+  std::thread thread_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -233,14 +295,16 @@ int main(int argc, char** argv) {
 
   Progress progress(reader->numImages(), !args.quiet && ::isatty(2));
   const auto run_start = Clock::now();
-  double t_cam = 0.0;
-  cv::Mat gray;
+  Prefetcher prefetch(reader.get(), 8);
+  Prefetcher::Item item;
   std::string warning;
-  while (reader->next(&t_cam, &gray, &warning)) {
+  while (prefetch.next(&item)) {
     if (args.max_frames >= 0 && static_cast<long>(frames) >= args.max_frames) break;
+    const double t_cam = item.t_s;
+    const cv::Mat& gray = item.gray;
     if (gray.empty()) {
       ++frames_bad;
-      warn(warning);
+      warn(item.warning);
       continue;
     }
     const double t = t_cam + cfg.timeshift_cam_imu_s;
