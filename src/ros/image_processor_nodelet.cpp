@@ -15,7 +15,9 @@ namespace enc = sensor_msgs::image_encodings;
 void ImageProcessorNodelet::onInit() {
   ros::NodeHandle& nh = getMTNodeHandle();
   ros::NodeHandle& pnh = getMTPrivateNodeHandle();
-  std::lock_guard<std::mutex> lock(mutex_);
+  // No callback runs before running_ is set (last line): onInit needs no lock, and must not hold
+  // mutex_ while it creates ROS entities (their internal locks would then be ordered both ways
+  // against mutex_ with the diagnostics timer; ThreadSanitizer reports it).
 
   std::string errors;
   if (!loadRosConfig(pnh, &config_, &ros_, &errors)) {
