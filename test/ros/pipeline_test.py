@@ -7,7 +7,8 @@ after 3 s standing still), played with --clock:
   2. the same bag again at 5x: time jumps back (as when a bag loops), the nodelets reset and
      re-initialize; IMU is never dropped; frames dropped when the CPU cannot keep up are logged
      (counted in the diagnostics), and without drops the trajectory is the same;
-  3. both live trajectories agree with the offline runner's on the same bag (same algorithm).
+  3. both live trajectories agree with the offline runner's on the same bag (same algorithm);
+  4. the bag started mid-way (moving): no initialization on a moving platform, no crash.
 Measured figures are printed (they go to the README)."""
 import os
 import signal
@@ -86,10 +87,10 @@ class PipelineTest(unittest.TestCase):
                     cls.diag["_message"] = s.message
                     cls.diag_initialized_seen |= cls.diag.get("initialized") == "True"
 
-    def play(self, rate, pause_at_s=None, pause_s=0.0):
+    def play(self, rate, pause_at_s=None, pause_s=0.0, start_s=0.0):
         # --queue: rosbag play drops messages beyond its own outgoing queue (default 100) when a
         # subscriber falls behind; 5 s of IMU at 200 Hz
-        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "-r", str(rate), self.bag]
+        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "-r", str(rate), "-s", str(start_s), self.bag]
         t0 = time.time()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         if pause_at_s is not None:
@@ -190,6 +191,16 @@ class PipelineTest(unittest.TestCase):
         else:
             # This machine could not keep up: frames were dropped, and logged; IMU was not.
             self.assertGreater(len(live5), 0.3 * len(offline), "the filter stopped at 5x")
+
+        # 4. A bag started mid-way (moving from the first message): the nodelets reset on the jump back
+        # and wait for a still scene instead of initializing on a moving platform.
+        mid = self.play(5.0, start_s=rs.SIM_STILL_S + 5.0)
+        with self.lock:
+            diag_mid = dict(self.diag)
+        log("bag started %.0f s in: %d odometry messages; diagnostics: %s" %
+            (rs.SIM_STILL_S + 5.0, len(mid), diag_mid.get("_message")))
+        self.assertEqual(len(mid), 0, "initialized on a moving platform")
+        self.assertEqual(diag_mid.get("initialized"), "False")
         self.assertLess(ate, ATE_BOUND_M, "ATE above the bound")
 
 
