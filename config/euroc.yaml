@@ -127,6 +127,12 @@ estimator:
   init_bg_std_rad_s: 0.005           # initial std of the gyro bias [rad/s]
   init_ba_std_m_s2: 0.1              # initial std of the accelerometer bias [m/s^2]
   waiting_log_period_s: 2.0          # throttle of the "waiting for a still scene" message [s]
+  # Zero-velocity update while the scene is still (pins v = 0 when no feature has parallax)
+  zupt_enabled: true                 # apply v = 0 on still frames [bool]
+  zupt_max_displacement_px: 0.5      # largest tracked-feature motion between frames to call a frame still [px]
+  zupt_min_tracked_features: 20      # fewer tracked features: the image cannot tell [count]
+  zupt_velocity_std_m_s: 0.01        # noise of the v = 0 measurement (vibration, KLT noise) [m/s]
+  zupt_chi2_multiplier: 1.0          # gate: refused when v' S^-1 v > this x chi2_0.95(3) [-]
   # Frame queue (IMU arriving after the image, as between nodelets)
   max_pending_frames: 10             # frames waiting for their IMU at most; oldest dropped beyond [count]
   max_frame_imu_wait_s: 0.5          # a frame waiting longer than this (in newer-frame time) is dropped [s]

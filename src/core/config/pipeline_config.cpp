@@ -257,6 +257,12 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/init_ba_std_m_s2", &e->init_ba_std_m_s2);
   r->required("estimator/waiting_log_period_s", &e->waiting_log_period_s);
 
+  r->required("estimator/zupt_enabled", &e->zupt.enabled);
+  r->required("estimator/zupt_max_displacement_px", &e->zupt.max_displacement_px);
+  r->required("estimator/zupt_min_tracked_features", &e->zupt.min_tracked_features);
+  r->required("estimator/zupt_velocity_std_m_s", &e->zupt.velocity_std_m_s);
+  r->required("estimator/zupt_chi2_multiplier", &e->zupt.chi2_multiplier);
+
   readSize(r, "estimator/max_pending_frames", &e->max_pending_frames);
   r->required("estimator/max_frame_imu_wait_s", &e->max_frame_imu_wait_s);
 
