@@ -15,6 +15,7 @@
   <arg name="manager" default="mono_msckf_manager"/>
   <arg name="num_worker_threads" default="4" doc="nodelet manager worker threads"/>
   <arg name="use_sim_time" default="false" doc="true when playing a bag with --clock"/>
+  <arg name="imu_rate_odom" default="false" doc="also publish odom_imu_rate at every IMU sample"/>
   <arg name="rviz" default="false" doc="also start rviz with rviz/mono_msckf.rviz"/>
   <arg name="output" default="screen"/>
   <arg name="launch_prefix" default="" doc="e.g. 'valgrind' or 'gdb -ex run --args' for the manager"/>
@@ -39,6 +40,7 @@
           args="load mono_msckf/MsckfNodelet $(arg manager)" required="true">
       <rosparam command="load" file="$(arg config)"/>
       <param name="camera/kalibr_camchain" value="$(arg calibration_file)"/>
+      <param name="ros/publish_imu_rate_odom" value="$(arg imu_rate_odom)"/>
       <remap from="imu" to="$(arg imu_topic)"/>
     </node>
   </group>

@@ -55,7 +55,7 @@ if [ "$rviz" = 1 ]; then
   roslaunch "$MONO_MSCKF_ROOT/launch/euroc.launch" use_sim_time:=true rviz:=true output:=log & pids+=($!)
   sleep 6
   log "playing the bag through euroc.launch (rviz shows path, odometry, tf, points, tracking image)"
-  rosbag play --clock -q --queue=1000 "$sim/data.bag"
+  rosbag play --clock -q --queue=1000 --delay=2 "$sim/data.bag"
   log "live run done; close rviz or press Ctrl-C to finish"
 fi
 

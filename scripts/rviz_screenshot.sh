@@ -24,7 +24,7 @@ sleep 8
 play_s="$(rosbag info -y -k duration "$bag" | cut -d. -f1)"
 [ "$shot_at" = 0 ] && shot_at=$((play_s - 1))
 log "playing $bag (${play_s} s); screenshot at ${shot_at} s"
-rosbag play --clock -q "$bag" >/dev/null 2>&1 & play_pid=$!; pids+=($play_pid)
+rosbag play --clock -q --queue=1000 "$bag" >/dev/null 2>&1 & play_pid=$!; pids+=($play_pid)
 sleep "$shot_at"
 import -window root "$out"
 log "screenshot written to $out"

@@ -53,6 +53,8 @@ class PipelineTest(unittest.TestCase):
         cls.diag = {}
         cls.diag_initialized_seen = False
         rospy.Subscriber(NS + "/odom", Odometry, cls.odom.callback, queue_size=1000)
+        cls.imu_odom = rs.OdomRecorder()
+        rospy.Subscriber(NS + "/odom_imu_rate", Odometry, cls.imu_odom.callback, queue_size=5000)
         rospy.Subscriber(NS + "/path", Path, cls.on_path, queue_size=10)
         rospy.Subscriber(NS + "/points", PointCloud2, cls.on_cloud, queue_size=10)
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag, queue_size=10)
@@ -90,7 +92,8 @@ class PipelineTest(unittest.TestCase):
     def play(self, rate, pause_at_s=None, pause_s=0.0, start_s=0.0):
         # --queue: rosbag play drops messages beyond its own outgoing queue (default 100) when a
         # subscriber falls behind; 5 s of IMU at 200 Hz
-        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "-r", str(rate), "-s", str(start_s), self.bag]
+        # --delay: subscribers connect before the first message (else the start of the bag is lost).
+        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "--delay=2", "-r", str(rate), "-s", str(start_s), self.bag]
         t0 = time.time()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         if pause_at_s is not None:
@@ -99,7 +102,18 @@ class PipelineTest(unittest.TestCase):
             time.sleep(pause_s)
             p.send_signal(signal.SIGCONT)
         self.assertEqual(p.wait(timeout=180), 0, "rosbag play failed")
-        time.sleep(2.0)  # the last frames go through the pipeline
+        # The pipeline may still work through a backlog (5x on a busy machine): wait until the
+        # filter's IMU counter (diagnostics, 1 Hz) stops moving.
+        last, stable_since = None, time.time()
+        deadline = time.time() + 20.0
+        while time.time() < deadline:
+            time.sleep(0.5)
+            with self.lock:
+                now = self.diag.get("imu samples")
+            if now != last:
+                last, stable_since = now, time.time()
+            elif time.time() - stable_since > 2.5:
+                break
         log("played %s at %.0fx in %.1f s wall" % (os.path.basename(self.bag), rate, time.time() - t0))
         return self.odom.take()
 
@@ -126,7 +140,7 @@ class PipelineTest(unittest.TestCase):
         t_first = self.first_image_time()
 
         # 1. 2x with a pause in the middle.
-        live2 = self.play(2.0, pause_at_s=5.0, pause_s=3.0)
+        live2 = self.play(2.0, pause_at_s=7.0, pause_s=3.0)
         log("2x run: %d odometry messages" % len(live2))
         self.assertGreater(len(live2), 100, "too few odometry messages at 2x")
         t_init = live2[0][0] - t_first
@@ -153,6 +167,12 @@ class PipelineTest(unittest.TestCase):
         # EuRoC cam0 sits at (-0.0216, -0.0647, 0.0098) m in the body frame (estimated online: 5 cm slack).
         self.assertLess(abs(t.x + 0.0216) + abs(t.y + 0.0647) + abs(t.z - 0.0098), 0.05)
 
+        imu_rate = self.imu_odom.take()
+        span = live2[-1][0] - live2[0][0]
+        log("IMU-rate odometry: %d messages over %.1f s of image-rate odometry (%.0f Hz)" %
+            (len(imu_rate), span, len(imu_rate) / max(span, 1e-9)))
+        self.assertGreater(len(imu_rate), 0.9 * 200.0 * span, "odom_imu_rate not at IMU rate")
+
         est = os.path.join(self.tmp, "live_2x.tum")
         rs.write_tum(est, live2)
         ate = rs.evaluate_ate(est, self.gt, log)
@@ -160,6 +180,7 @@ class PipelineTest(unittest.TestCase):
 
         # 2. 5x: the time jump back resets both nodelets; the run must repeat.
         live5 = self.play(5.0)
+        self.imu_odom.take()
         log("5x run: %d odometry messages" % len(live5))
         with self.lock:
             diag5 = dict(self.diag)
@@ -195,6 +216,7 @@ class PipelineTest(unittest.TestCase):
         # 4. A bag started mid-way (moving from the first message): the nodelets reset on the jump back
         # and wait for a still scene instead of initializing on a moving platform.
         mid = self.play(5.0, start_s=rs.SIM_STILL_S + 5.0)
+        self.assertEqual(len(self.imu_odom.take()), 0, "IMU-rate odometry while not initialized")
         with self.lock:
             diag_mid = dict(self.diag)
         log("bag started %.0f s in: %d odometry messages; diagnostics: %s" %
