@@ -147,6 +147,6 @@ ros:
   imu_queue_size: 1000               # IMU subscriber queue (5 s at 200 Hz: nothing lost at 5x play) [messages]
   image_queue_size: 20               # image subscriber queue [images]
   features_queue_size: 50            # features subscriber queue [frames]
-  max_imu_wait_s: 0.5                # a frame waits at most this long for IMU covering its time [s]
+  max_imu_wait_s: 1.0                # an image waits for IMU covering its time until a 1.0 s newer image arrives (5x play on a busy machine: IMU may lag) [s]
   time_jump_reset_s: 0.5             # a timestamp this far behind the newest (bag looped): reset [s]
   diagnostics_period_s: 1.0          # diagnostics period (wall clock) [s]

@@ -18,7 +18,7 @@ struct AdapterOptions {
   int imu_queue_size = 1000;           // subscriber queue [messages]: 5 s at 200 Hz, enough for 5x play
   int image_queue_size = 20;           // subscriber queue [images]
   int features_queue_size = 50;        // subscriber queue [feature frames]
-  double max_imu_wait_s = 0.5;         // a frame waits at most this long for IMU that covers its time [s]
+  double max_imu_wait_s = 1.0;         // a frame waits at most this much newer-image time for IMU covering it [s]
   double time_jump_reset_s = 0.5;      // a timestamp this far behind the newest one is a jump back: reset [s]
   double diagnostics_period_s = 1.0;   // diagnostics publishing period [s]
 
