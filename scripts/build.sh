@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the package in a catkin workspace under build/ws (git-ignored): core library, nodelets,
+# Builds the package in a catkin workspace under build/.ws (git-ignored): core library, nodelets,
 # offline runner, tests and benchmarks. Extra arguments go to catkin_make (e.g. -DMONO_MSCKF_TSAN=ON).
 set -euo pipefail
 source "$(dirname "$0")/common.sh"

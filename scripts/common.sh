@@ -2,7 +2,9 @@
 # Debian's ROS tools need Debian's python3, not a pyenv/conda one that may shadow it.
 MONO_MSCKF_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MONO_MSCKF_BUILD="${MONO_MSCKF_BUILD:-$MONO_MSCKF_ROOT/build}"
-MONO_MSCKF_WS="$MONO_MSCKF_BUILD/ws"
+# Hidden, so that roslaunch/roslib, which walk the package folder following links, do not find the
+# package a second time through the workspace's src/mono_msckf link back to this repository.
+MONO_MSCKF_WS="$MONO_MSCKF_BUILD/.ws"
 MONO_MSCKF_PKG_BUILD="$MONO_MSCKF_WS/build/mono_msckf"   # tests/ and bench/ binaries live here
 MONO_MSCKF_VENV="${MONO_MSCKF_VENV:-$MONO_MSCKF_ROOT/.venv}"
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"

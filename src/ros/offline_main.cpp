@@ -285,7 +285,7 @@ int main(int argc, char** argv) {
       estimator->reset();
       return;
     }
-    if (out.initialized) traj.write(out.state);
+    if (out.initialized) traj.write(out.state, out.P_imu);
     if (ft) {
       ft->be = out.timings;
       ft->features_used = out.features_used;

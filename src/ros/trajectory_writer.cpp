@@ -8,7 +8,8 @@ namespace mono_msckf {
 bool TrajectoryWriter::open(const std::string& out_dir, std::string* error) {
   tum_.open(out_dir + "/trajectory.tum");
   csv_.open(out_dir + "/trajectory.csv");
-  if (!tum_ || !csv_) {
+  cov_.open(out_dir + "/covariance.csv");
+  if (!tum_ || !csv_ || !cov_) {
     *error = "cannot create trajectory files in " + out_dir;
     return false;
   }
@@ -16,12 +17,17 @@ bool TrajectoryWriter::open(const std::string& out_dir, std::string* error) {
   csv_ << "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z [],"
           "v_RS_R_x [m s^-1],v_RS_R_y [m s^-1],v_RS_R_z [m s^-1],b_w_RS_S_x [rad s^-1],b_w_RS_S_y [rad s^-1],"
           "b_w_RS_S_z [rad s^-1],b_a_RS_S_x [m s^-2],b_a_RS_S_y [m s^-2],b_a_RS_S_z [m s^-2]\n";
+  cov_ << "t";
+  for (const char* block : {"P_theta", "P_pos"})
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) cov_ << ',' << block << r << c;
+  cov_ << '\n' << std::setprecision(9) << std::scientific;
   tum_ << std::setprecision(9) << std::fixed;
   csv_ << std::setprecision(9) << std::fixed;
   return true;
 }
 
-void TrajectoryWriter::write(const ImuState& s) {
+void TrajectoryWriter::write(const ImuState& s, const Mat15& P_imu) {
   const Quaternion q = s.q_w_b.normalized().canonical();
   const Vec3& p = s.p_b_in_w;
   tum_ << s.t_s << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z()
@@ -31,6 +37,11 @@ void TrajectoryWriter::write(const ImuState& s) {
        << q.z() << ',' << s.v_b_in_w.x() << ',' << s.v_b_in_w.y() << ',' << s.v_b_in_w.z() << ',' << s.bg_rad_s.x()
        << ',' << s.bg_rad_s.y() << ',' << s.bg_rad_s.z() << ',' << s.ba_m_s2.x() << ',' << s.ba_m_s2.y() << ','
        << s.ba_m_s2.z() << '\n';
+  cov_ << std::setprecision(9) << std::fixed << s.t_s << std::scientific;
+  for (int block : {kErrTheta, kErrPos})
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) cov_ << ',' << P_imu(block + r, block + c);
+  cov_ << '\n';
   ++lines_;
 }
 

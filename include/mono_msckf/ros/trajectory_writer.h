@@ -1,5 +1,6 @@
 // Offline runner outputs: trajectory.tum (t x y z qx qy qz qw), trajectory.csv (EuRoC
-// state_groundtruth layout) and timing.csv (one row per frame). ROS-free.
+// state_groundtruth layout), covariance.csv (orientation and position blocks of the IMU error-state
+// covariance, for NEES) and timing.csv (one row per frame). ROS-free.
 #pragma once
 
 #include <fstream>
@@ -11,14 +12,15 @@ namespace mono_msckf {
 
 class TrajectoryWriter {
  public:
-  // Opens both files in out_dir; false with *error if a file cannot be created.
+  // Opens the three files in out_dir; false with *error if a file cannot be created.
   bool open(const std::string& out_dir, std::string* error);
-  // One line per initialized frame: the IMU/body pose in the world frame.
-  void write(const ImuState& s);
+  // One line per initialized frame: the IMU/body pose in the world frame, and its covariance
+  // (world-frame rotation error, rad^2; position, m^2).
+  void write(const ImuState& s, const Mat15& P_imu);
   std::size_t lines() const { return lines_; }
 
  private:
-  std::ofstream tum_, csv_;
+  std::ofstream tum_, csv_, cov_;
   std::size_t lines_ = 0;
 };
 
