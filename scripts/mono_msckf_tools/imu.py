@@ -36,16 +36,31 @@ class ImuOptions:
         return ""
 
 
-def vibration_signal(t, rng, std, n_lines=5, norm_mask=None):
+MIN_ALIAS_HZ = 15.0
+
+
+def rotor_frequency(rng, rate_hz):
+    """A rotor harmonic in 50-200 Hz whose alias at the IMU rate stays >= MIN_ALIAS_HZ away from 0 Hz.
+    A harmonic within a few Hz of the sampling rate would alias to a slow swing of the full vibration
+    amplitude (0.4 m/s^2): a fake acceleration that a real IMU's anti-alias filter removes and that
+    static initialization would take for gravity."""
+    while True:
+        f = rng.uniform(50.0, 200.0)
+        if abs(f - rate_hz * round(f / rate_hz)) >= MIN_ALIAS_HZ:
+            return f
+
+
+def vibration_signal(t, rng, std, n_lines=5, norm_mask=None, rate_hz=200.0):
     """Zero-mean rotor-like vibration (N,3): sinusoids of 50-200 Hz rotor harmonics (aliased by
-    the 200 Hz sampling, as in a real IMU), slowly amplitude-modulated, plus broadband noise;
-    scaled to the per-axis std over norm_mask (default: all samples)."""
+    the sampling, as in a real IMU, but never to near-DC: see rotor_frequency), slowly
+    amplitude-modulated, plus broadband noise; scaled to the per-axis std over norm_mask (default:
+    all samples)."""
     out = np.zeros((len(t), 3))
     m = np.ones(len(t), bool) if norm_mask is None or not np.any(norm_mask) else norm_mask
     for a in range(3):
         sig = np.zeros(len(t))
         for _ in range(n_lines):
-            f = rng.uniform(50.0, 200.0)
+            f = rotor_frequency(rng, rate_hz)
             ph = rng.uniform(0, 2 * np.pi)
             mod = 1.0 + 0.3 * np.sin(2 * np.pi * rng.uniform(0.2, 1.0) * t + rng.uniform(0, 6.3))
             sig += rng.uniform(0.5, 1.0) * mod * np.sin(2 * np.pi * f * t + ph)
@@ -82,8 +97,8 @@ def synthesize_imu(traj, t_s, options, rng, still_s):
     vib_g = np.zeros((n, 3))
     if options.noise and options.vibration != "off":
         mask = (t_s < still_s) if options.vibration == "still" else None
-        vib_a = vibration_signal(t_s, rng, options.vib_accel_std, norm_mask=mask)
-        vib_g = vibration_signal(t_s, rng, options.vib_gyro_std, norm_mask=mask)
+        vib_a = vibration_signal(t_s, rng, options.vib_accel_std, norm_mask=mask, rate_hz=rate)
+        vib_g = vibration_signal(t_s, rng, options.vib_gyro_std, norm_mask=mask, rate_hz=rate)
         if options.vibration == "still":
             # full strength while still, fading out over 0.5 s as the motion starts
             x = np.clip((t_s - still_s) / 0.5, 0.0, 1.0)

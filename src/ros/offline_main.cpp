@@ -290,6 +290,7 @@ int main(int argc, char** argv) {
       ft->be = out.timings;
       ft->features_used = out.features_used;
       ft->initialized = out.initialized;
+      ft->zupt = out.zupt_applied;
     }
   };
 
@@ -325,6 +326,7 @@ int main(int argc, char** argv) {
     if (have_frame) {
       ft.fe = frame.timings;
       ft.features = static_cast<int>(frame.features.size());
+      ft.max_displacement_px = frame.max_displacement_px;
       EstimatorOutput out;
       t0 = Clock::now();
       const bool ok = estimator->addFeatures(frame, &out, &warning);

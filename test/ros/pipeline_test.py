@@ -29,7 +29,7 @@ from sensor_msgs.msg import PointCloud2
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rostest_support as rs  # noqa: E402
 
-ATE_BOUND_M = 0.20          # 20 s rendered sequence, SE(3) alignment
+ATE_BOUND_M = 0.10          # 20 s rendered sequence, SE(3) alignment (measured 0.010 m offline)
 LIVE_VS_OFFLINE_M = 0.01    # same algorithm, same data: they must agree (measured ~1e-9 m)
 NS = "/mono_msckf"
 

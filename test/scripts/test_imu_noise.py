@@ -52,3 +52,17 @@ def test_no_noise_is_exact():
     t = np.arange(0.0, traj.t_end_s, 1.0 / opts.rate_hz)
     imu = synthesize_imu(traj, t, opts, np.random.default_rng(1), 1.0)
     assert np.array_equal(imu["gyro"], imu["gyro_true"]) and np.array_equal(imu["accel"], imu["accel_true"])
+
+
+def test_vibration_has_no_near_dc_alias():
+    # A rotor harmonic near the sampling rate aliases to a slow swing of the whole vibration
+    # amplitude, which static initialization would take for gravity: 1 s means must stay tiny.
+    from mono_msckf_tools.imu import vibration_signal
+    t = np.arange(0.0, 20.0, 1.0 / 200.0)
+    worst = 0.0
+    for seed in range(20):
+        v = vibration_signal(t, np.random.default_rng(seed), (0.41, 0.58, 0.20))
+        means = v.reshape(20, 200, 3).mean(axis=1)
+        worst = max(worst, np.abs(means).max())
+    # White broadband part alone: 1 s means of std ~0.02 (max of 1200 ~0.07); a near-DC alias: 0.4.
+    assert worst < 0.12, f"1 s mean of the vibration reaches {worst:.3f} m/s^2"

@@ -33,6 +33,8 @@ struct FrameTiming {
   int features = 0;
   int features_used = 0;
   bool initialized = false;
+  double max_displacement_px = -1.0;  // largest tracked-feature motion from the previous frame
+  bool zupt = false;                  // a zero-velocity update was applied
 };
 
 class TimingWriter {
