@@ -58,7 +58,7 @@ if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; th
     # rostest can exit 0 with a failed test: trust its RESULT line too.
     grep -q 'RESULT: SUCCESS' "$rt_log" && ! grep -q 'RESULT: FAIL' "$rt_log" || rc=1
     if [ "$rc" = 0 ]; then passed=$((passed + 1)); else status=1; failed=$((failed + 1)); fi
-    summary+=("rostest $(basename "$t"): $(grep -E '^ \* RESULT' "$rt_log" | tail -1 | sed 's/^ \* //') rc=$rc")
+    summary+=("rostest $(basename "$t"): $(grep -oE 'RESULT: [A-Z]+' "$rt_log" | tail -1) rc=$rc")
   done
 fi
 
