@@ -7,7 +7,8 @@ include_directories(${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include)
 set(MONO_MSCKF_ROS_COMMON_SOURCES
   ${PROJECT_SOURCE_DIR}/src/ros/ros_param_source.cpp
   ${PROJECT_SOURCE_DIR}/src/ros/adapter_options.cpp
-  ${PROJECT_SOURCE_DIR}/src/ros/conversions.cpp)
+  ${PROJECT_SOURCE_DIR}/src/ros/conversions.cpp
+  ${PROJECT_SOURCE_DIR}/src/ros/imu_stream_check.cpp)
 
 # The adapters need the front-end and the estimator implementations (issues 3 and 4); until both
 # are in the tree only the messages and the common code are built.
@@ -52,3 +53,9 @@ endif()
 install(FILES ${PROJECT_SOURCE_DIR}/nodelets.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} OPTIONAL)
+
+# ROS-free unit tests of the adapters' helpers (run by ctest with the core tests).
+add_executable(test_imu_stream_check ${PROJECT_SOURCE_DIR}/test/ros/test_imu_stream_check.cpp)
+target_link_libraries(test_imu_stream_check mono_msckf_ros_common GTest::GTest GTest::Main Threads::Threads)
+set_target_properties(test_imu_stream_check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+add_test(NAME test_imu_stream_check COMMAND test_imu_stream_check)

@@ -27,7 +27,8 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
-  imu_time_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setRate(config_.imu_rate_hz);
   image_time_.setJumpBack(ros_.time_jump_reset_s);
 
   features_pub_ = nh.advertise<ImageFeatures>("features", 50);
@@ -48,7 +49,7 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
   // A new Frontend: its IMU buffer holds samples from the old timeline and would refuse the new ones.
   frontend_ = makeFrontend(config_);
   pending_.clear();
-  imu_time_.reset();
+  imu_check_.reset();
   image_time_.reset();
 }
 
@@ -66,31 +67,13 @@ void ImageProcessorNodelet::drainImuLocked() {
 }
 
 void ImageProcessorNodelet::handleImuLocked(const ImuSample& s) {
-  if (!s.allFinite()) {
-    ++imu_dropped_;
-    NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
-    return;
+  ImuStreamCheck::Result r = imu_check_.check(s);
+  if (r.action == ImuStreamCheck::Action::kJumpBack) {
+    restartLocked(r.message);
+    r = imu_check_.check(s);
   }
-  switch (imu_time_.check(s.t_s)) {
-    case TimeGuard::Verdict::kJumpBack:
-      restartLocked("IMU time jumped back to " + std::to_string(s.t_s) + " s (bag looped or restarted?)");
-      imu_time_.check(s.t_s);
-      break;
-    case TimeGuard::Verdict::kNotIncreasing:
-    case TimeGuard::Verdict::kNonFinite:
-      ++imu_dropped_;
-      NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one: dropped", s.t_s);
-      return;
-    case TimeGuard::Verdict::kOk: {
-      const int missing = imu_time_.missingBefore(config_.imu_rate_hz);
-      if (missing > 0) {
-        imu_missing_ += static_cast<std::size_t>(missing);
-        NODELET_WARN_THROTTLE(1.0, "IMU gap of %.3f s before %.6f (%d samples missing, %zu in total)",
-                              imu_time_.lastGap(), s.t_s, missing, imu_missing_);
-      }
-      break;
-    }
-  }
+  if (!r.message.empty()) NODELET_WARN_THROTTLE(1.0, "%s", r.message.c_str());
+  if (r.action != ImuStreamCheck::Action::kUse) return;
   frontend_->addImu(s);
 }
 
@@ -186,7 +169,7 @@ void ImageProcessorNodelet::processReadyLocked() {
     drainImuLocked();
     if (pending_.empty()) return;
     const PendingImage& p = pending_.front();
-    const bool covered = imu_time_.hasLast() && imu_time_.last() >= p.t_s;
+    const bool covered = imu_check_.time().hasLast() && imu_check_.time().last() >= p.t_s;
     const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;
     if (!covered && !waited_enough) return;
     if (!covered)

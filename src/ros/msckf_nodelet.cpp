@@ -36,7 +36,8 @@ void MsckfNodelet::onInit() {
   config_.print(os);
   NODELET_INFO("configuration:\n%s", os.str().c_str());
 
-  imu_time_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setRate(config_.imu_rate_hz);
   frame_time_.setJumpBack(ros_.time_jump_reset_s);
   // One gyro reading's variance: continuous density^2 times the sample rate.
   gyro_var_ = config_.estimator.propagator.noise.gyro_noise_density * config_.estimator.propagator.noise.gyro_noise_density *
@@ -80,37 +81,18 @@ void MsckfNodelet::drainImuLocked() {
 }
 
 void MsckfNodelet::handleImuLocked(const ImuSample& s) {
-  if (!s.allFinite()) {
-    ++imu_dropped_;
-    NODELET_WARN_THROTTLE(1.0, "IMU message at %.6f has NaN/Inf values: dropped (%zu so far)", s.t_s, imu_dropped_);
-    return;
+  ImuStreamCheck::Result r = imu_check_.check(s);
+  if (r.action == ImuStreamCheck::Action::kJumpBack) {
+    resetLocked(r.message);
+    r = imu_check_.check(s);
   }
-  switch (imu_time_.check(s.t_s)) {
-    case TimeGuard::Verdict::kJumpBack:
-      resetLocked("IMU time jumped back from " + std::to_string(imu_time_.last()) + " to " + std::to_string(s.t_s) +
-                  " s (bag looped or restarted?)");
-      imu_time_.check(s.t_s);
-      break;
-    case TimeGuard::Verdict::kNotIncreasing:
-    case TimeGuard::Verdict::kNonFinite:
-      ++imu_dropped_;
-      NODELET_WARN_THROTTLE(1.0, "IMU stamp %.6f not after the previous one (%.6f): dropped", s.t_s, imu_time_.last());
-      return;
-    case TimeGuard::Verdict::kOk: {
-      const int missing = imu_time_.missingBefore(config_.imu_rate_hz);
-      if (missing > 0) {
-        imu_missing_ += static_cast<std::size_t>(missing);
-        NODELET_WARN_THROTTLE(1.0, "IMU gap of %.3f s before %.6f (%d samples missing, %zu in total)",
-                              imu_time_.lastGap(), s.t_s, missing, imu_missing_);
-      }
-      break;
-    }
-  }
+  if (!r.message.empty()) NODELET_WARN_THROTTLE(1.0, "%s", r.message.c_str());
+  if (r.action != ImuStreamCheck::Action::kUse) return;
   ++imu_count_;
   last_gyro_ = s.gyro_rad_s;
   std::string warning;
   if (!estimator_->addImu(s, &warning)) {
-    ++imu_dropped_;
+    imu_check_.countDropped();
     NODELET_WARN_THROTTLE(1.0, "IMU sample at %.6f refused: %s", s.t_s, warning.c_str());
   } else if (!warning.empty()) {
     NODELET_WARN_THROTTLE(1.0, "IMU: %s", warning.c_str());
@@ -245,7 +227,7 @@ void MsckfNodelet::resetLocked(const std::string& why) {
   ++resets_;
   NODELET_WARN("resetting the filter: %s", why.c_str());
   estimator_->reset();
-  imu_time_.reset();
+  imu_check_.reset();
   frame_time_.reset();
   path_.poses.clear();
   have_output_ = false;
@@ -286,8 +268,8 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("clones", have_output_ ? last_output_.clones : 0);
   stat.add("health", have_output_ ? last_output_.health_message : std::string("no frame yet"));
   stat.add("imu samples", imu_count_);
-  stat.add("imu dropped", imu_dropped_);
-  stat.add("imu missing (gaps)", imu_missing_);
+  stat.add("imu dropped", imu_check_.dropped());
+  stat.add("imu missing (gaps)", imu_check_.missing());
   stat.add("frames in", frames_in_);
   stat.add("frames out", frames_out_);
   stat.add("frames dropped", frames_dropped_);

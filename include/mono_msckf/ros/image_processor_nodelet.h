@@ -24,6 +24,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_inbox.h"
+#include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -59,9 +60,10 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   std::unique_ptr<Frontend> frontend_;
   std::atomic<bool> running_{false};
 
-  TimeGuard imu_time_, image_time_;
+  ImuStreamCheck imu_check_;
+  TimeGuard image_time_;
   std::deque<PendingImage> pending_;
-  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, imu_dropped_ = 0, imu_missing_ = 0;
+  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0;
 
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Subscriber image_sub_;

@@ -25,6 +25,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_inbox.h"
+#include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -59,14 +60,15 @@ class MsckfNodelet : public nodelet::Nodelet {
   std::unique_ptr<Estimator> estimator_;
   std::atomic<bool> running_{false};  // false when the configuration was invalid: the nodelet stays inert
 
-  TimeGuard imu_time_, frame_time_;
+  ImuStreamCheck imu_check_;
+  TimeGuard frame_time_;
   Vec3 last_gyro_ = Vec3::Zero();
   double gyro_var_ = 0.0;  // variance of one gyro reading [rad^2/s^2]
   nav_msgs::Path path_;
 
   // Counters for diagnostics and logs.
-  std::size_t imu_count_ = 0, imu_dropped_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0, imu_missing_ = 0;
+  std::size_t imu_count_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0;
   EstimatorOutput last_output_;
   bool have_output_ = false;
   std::string last_warning_;
