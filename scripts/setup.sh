@@ -28,6 +28,8 @@ APT_PACKAGES=(
   python3-nav-msgs python3-geometry-msgs python3-std-msgs
   rviz libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
   libtf2-geometry-msgs-dev python3-roslaunch python3-tf2-ros
+  python3-rospy python3-diagnostic-msgs python3-nodelet python3-std-srvs python3-rosgraph-msgs
+  libyaml-cpp-dev libboost-math-dev
   xvfb imagemagick python3-venv python3-pip python3-yaml
 )
 
@@ -38,7 +40,8 @@ if grep -q 'VERSION_CODENAME=focal' /etc/os-release 2>/dev/null; then
     ros-noetic-ros-base ros-noetic-nodelet ros-noetic-tf2-ros ros-noetic-cv-bridge
     ros-noetic-image-transport ros-noetic-rosbag ros-noetic-diagnostic-updater ros-noetic-rostest
     ros-noetic-std-srvs ros-noetic-nav-msgs ros-noetic-tf2-geometry-msgs ros-noetic-rviz
-    libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
+    ros-noetic-diagnostic-msgs ros-noetic-rospy ros-noetic-tf2-ros
+    libyaml-cpp-dev libboost-dev libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
     xvfb imagemagick python3-venv python3-pip python3-yaml
   )
 fi
