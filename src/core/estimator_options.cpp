@@ -79,6 +79,9 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  gyro_random_walk: " << n.gyro_random_walk << "  accel_random_walk: " << n.accel_random_walk << "\n"
      << "  imu_buffer_capacity: " << imu_buffer_capacity << "  max_abs_gyro_rad_s: " << max_abs_gyro_rad_s
      << "  max_abs_accel_m_s2: " << max_abs_accel_m_s2 << "\n"
+     << "  imu_warn_dt_s: " << propagator.warn_dt_s << "  imu_max_dt_s: " << propagator.max_dt_s
+     << "  imu_gap_gyro_std_rad_s: " << propagator.gap_gyro_std_rad_s
+     << "  imu_gap_accel_std_m_s2: " << propagator.gap_accel_std_m_s2 << "\n"
      << "  q_b_c (w x y z): " << extrinsics.q_b_c.w() << " " << extrinsics.q_b_c.vec().transpose()
      << "  p_c_in_b [m]: " << extrinsics.p_c_in_b.transpose() << "\n"
      << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad

@@ -54,8 +54,14 @@ install(FILES ${PROJECT_SOURCE_DIR}/nodelets.xml DESTINATION ${CATKIN_PACKAGE_SH
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} OPTIONAL)
 
-# ROS-free unit tests of the adapters' helpers (run by ctest with the core tests).
-add_executable(test_imu_stream_check ${PROJECT_SOURCE_DIR}/test/ros/test_imu_stream_check.cpp)
-target_link_libraries(test_imu_stream_check mono_msckf_ros_common GTest::GTest GTest::Main Threads::Threads)
-set_target_properties(test_imu_stream_check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-add_test(NAME test_imu_stream_check COMMAND test_imu_stream_check)
+# ROS-free unit tests of the adapters' helpers and of the offline chain (run by ctest with the core
+# tests): every test/ros/test_*.cpp.
+file(GLOB ADAPTER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/ros/test_*.cpp)
+foreach(test_src ${ADAPTER_TESTS})
+  get_filename_component(test_name ${test_src} NAME_WE)
+  add_executable(${test_name} ${test_src})
+  target_link_libraries(${test_name} mono_msckf_ros_common mono_msckf_test_support GTest::GTest GTest::Main
+    Threads::Threads)
+  set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  add_test(NAME ${test_name} COMMAND ${test_name})
+endforeach()

@@ -15,6 +15,10 @@ std::string AdapterOptions::validate() const {
   if (features_queue_size < 1) return "ros/features_queue_size must be >= 1";
   if (!(max_imu_wait_s > 0.0 && max_imu_wait_s <= 10.0)) return "ros/max_imu_wait_s must be in (0, 10] s";
   if (!(time_jump_reset_s > 0.0 && std::isfinite(time_jump_reset_s))) return "ros/time_jump_reset_s must be > 0 s";
+  if (!(time_jump_ahead_s > 0.0 && std::isfinite(time_jump_ahead_s))) return "ros/time_jump_ahead_s must be > 0 s";
+  if (time_jump_confirm < 1 || time_jump_confirm > 50) return "ros/time_jump_confirm must be in [1, 50] messages";
+  if (imu_inbox_capacity < 100) return "ros/imu_inbox_capacity must be >= 100 samples";
+  if (test_throw_at_image < 0) return "ros/test_throw_at_image must be >= 0 (0: off)";
   if (!(diagnostics_period_s > 0.0 && std::isfinite(diagnostics_period_s))) return "ros/diagnostics_period_s must be > 0 s";
   return "";
 }
@@ -32,7 +36,11 @@ void readAdapterOptions(ParamReader* reader, AdapterOptions* out) {
   reader->optional("ros/features_queue_size", &o.features_queue_size);
   reader->optional("ros/max_imu_wait_s", &o.max_imu_wait_s);
   reader->optional("ros/time_jump_reset_s", &o.time_jump_reset_s);
+  reader->optional("ros/time_jump_ahead_s", &o.time_jump_ahead_s);
+  reader->optional("ros/time_jump_confirm", &o.time_jump_confirm);
+  reader->optional("ros/imu_inbox_capacity", &o.imu_inbox_capacity);
   reader->optional("ros/diagnostics_period_s", &o.diagnostics_period_s);
+  reader->optional("ros/test_throw_at_image", &o.test_throw_at_image);
   const std::string v = o.validate();
   if (!v.empty()) reader->failRaw("invalid parameter: " + v + " (in " + reader->source().describe() + ")");
   *out = o;

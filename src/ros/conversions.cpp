@@ -3,11 +3,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include <sensor_msgs/image_encodings.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
 namespace mono_msckf {
 
 ros::Time toRosTime(double t_s) {
+  // ros::Time::fromSec throws outside [0, 2^32) s; the adapters drop such stamps before the core
+  // sees them, so this clamp only keeps a message stamp from ever taking a nodelet down.
+  if (!(t_s >= 0.0)) return ros::Time(0, 0);
+  if (t_s >= 4294967295.0) return ros::Time(4294967295u, 0);
   ros::Time t;
   t.fromSec(t_s);
   return t;
@@ -19,6 +24,38 @@ ImuSample imuFromMsg(const sensor_msgs::Imu& msg) {
   s.gyro_rad_s = Vec3(msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z);
   s.accel_m_s2 = Vec3(msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z);
   return s;
+}
+
+bool imageMsgLooksValid(const sensor_msgs::Image& msg, std::string* why) {
+  namespace enc = sensor_msgs::image_encodings;
+  const std::size_t need = static_cast<std::size_t>(msg.step) * msg.height;
+  bool ok = msg.width > 0 && msg.height > 0 && msg.data.size() >= need;
+  if (ok && (enc::isColor(msg.encoding) || enc::isMono(msg.encoding)))
+    ok = msg.step >= msg.width * static_cast<std::uint32_t>(enc::numChannels(msg.encoding) * enc::bitDepth(msg.encoding) / 8);
+  if (!ok) {
+    *why = std::to_string(msg.width) + "x" + std::to_string(msg.height) + ", step " + std::to_string(msg.step) + ", " +
+           std::to_string(msg.data.size()) + " data bytes, encoding '" + msg.encoding + "'";
+  }
+  return ok;
+}
+
+cv_bridge::CvImageConstPtr grayFromImageMsg(const sensor_msgs::ImageConstPtr& msg, std::string* why) {
+  namespace enc = sensor_msgs::image_encodings;
+  if (!imageMsgLooksValid(*msg, why)) {
+    *why = "is malformed (" + *why + ")";
+    return nullptr;
+  }
+  try {
+    if (msg->encoding == enc::MONO8) return cv_bridge::toCvShare(msg);
+    if (msg->encoding == enc::BGR8 || msg->encoding == enc::RGB8 || msg->encoding == enc::BGRA8 ||
+        msg->encoding == enc::RGBA8)
+      return cv_bridge::toCvCopy(msg, enc::MONO8);
+  } catch (const std::exception& e) {
+    *why = "has encoding '" + msg->encoding + "' that could not be converted: " + e.what();
+    return nullptr;
+  }
+  *why = "has encoding '" + msg->encoding + "', but only mono8 (or 8-bit color) is supported";
+  return nullptr;
 }
 
 void featuresToMsg(const FeatureFrame& frame, const std::string& camera_frame, ImageFeatures* msg) {

@@ -1,6 +1,7 @@
 #include "mono_msckf/ros/image_processor_nodelet.h"
 
 #include <sstream>
+#include <stdexcept>
 
 #include <pluginlib/class_list_macros.hpp>
 #include <sensor_msgs/image_encodings.h>
@@ -27,9 +28,10 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
-  imu_check_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setTimeOptions(ros_.timeGuard());
   imu_check_.setRate(config_.imu_rate_hz);
-  image_time_.setJumpBack(ros_.time_jump_reset_s);
+  image_time_.setOptions(ros_.timeGuard());
+  inbox_.setCapacity(static_cast<std::size_t>(ros_.imu_inbox_capacity));
 
   features_pub_ = nh.advertise<ImageFeatures>("features", 50);
   it_.reset(new image_transport::ImageTransport(nh));
@@ -47,10 +49,10 @@ void ImageProcessorNodelet::onInit() {
 void ImageProcessorNodelet::restartLocked(const std::string& why) {
   NODELET_WARN("front-end restarted: %s", why.c_str());
   // A new Frontend: its IMU buffer holds samples from the old timeline and would refuse the new ones.
+  // The stream checks follow the stamps themselves and are kept (see MsckfNodelet::resetLocked).
   frontend_ = makeFrontend(config_);
   pending_.clear();
-  imu_check_.reset();
-  image_time_.reset();
+  ++restarts_;
 }
 
 void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
@@ -63,18 +65,24 @@ void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
 
 void ImageProcessorNodelet::drainImuLocked() {
   inbox_.drain(&batch_);
-  for (const ImuSample& s : batch_) handleImuLocked(s);
+  const std::size_t lost = inbox_.takeOverflow();
+  if (lost > 0) {
+    imu_inbox_overflow_ += lost;
+    NODELET_ERROR_THROTTLE(1.0, "IMU inbox full (the front-end stalled?): %zu oldest samples dropped, %zu in total",
+                           lost, imu_inbox_overflow_);
+  }
+  for (const ImuSample& s : batch_) {
+    checked_.clear();
+    imu_check_.push(s, &checked_);
+    for (const ImuStreamCheck::Result& r : checked_) handleImuLocked(r);
+  }
 }
 
-void ImageProcessorNodelet::handleImuLocked(const ImuSample& s) {
-  ImuStreamCheck::Result r = imu_check_.check(s);
-  if (r.action == ImuStreamCheck::Action::kJumpBack) {
-    restartLocked(r.message);
-    r = imu_check_.check(s);
-  }
+void ImageProcessorNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
   if (!r.message.empty()) NODELET_WARN_THROTTLE(1.0, "%s", r.message.c_str());
-  if (r.action != ImuStreamCheck::Action::kUse) return;
-  frontend_->addImu(s);
+  if (r.action == ImuStreamCheck::Action::kDrop) return;
+  if (r.action == ImuStreamCheck::Action::kRestart) restartLocked(r.message);
+  frontend_->addImu(r.sample);
 }
 
 void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
@@ -96,35 +104,17 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
   PendingImage p;
   p.header = msg->header;
   p.t_s = msg->header.stamp.toSec() + config_.timeshift_cam_imu_s;
-  // cv_bridge trusts width/height/step: check them against the buffer before wrapping it.
-  const std::size_t need = static_cast<std::size_t>(msg->step) * msg->height;
-  if (msg->width == 0 || msg->height == 0 || msg->data.size() < need ||
-      (enc::isColor(msg->encoding) || enc::isMono(msg->encoding)
-           ? msg->step < msg->width * static_cast<std::uint32_t>(enc::numChannels(msg->encoding) *
-                                                                    enc::bitDepth(msg->encoding) / 8)
-           : false)) {
+  if (!(p.t_s > 0.0)) {
     ++images_dropped_;
-    NODELET_ERROR_THROTTLE(2.0, "image at %.6f is malformed (%ux%u, step %u, %zu data bytes, encoding '%s'): dropped",
-                           p.t_s, msg->width, msg->height, msg->step, msg->data.size(), msg->encoding.c_str());
+    NODELET_ERROR_THROTTLE(2.0, "image stamp %.6f + timeshift_cam_imu %.6f s is not a positive time: dropped",
+                           msg->header.stamp.toSec(), config_.timeshift_cam_imu_s);
     return;
   }
-  // 8-bit gray is used as is (shared, no copy); 8-bit color is converted; anything else is refused.
-  try {
-    if (msg->encoding == enc::MONO8) {
-      p.image = cv_bridge::toCvShare(msg);
-    } else if (msg->encoding == enc::BGR8 || msg->encoding == enc::RGB8 || msg->encoding == enc::BGRA8 ||
-               msg->encoding == enc::RGBA8) {
-      p.image = cv_bridge::toCvCopy(msg, enc::MONO8);
-    } else {
-      ++images_dropped_;
-      NODELET_ERROR_THROTTLE(2.0, "image at %.6f has encoding '%s': only mono8 (or 8-bit color) is supported; dropped",
-                             p.t_s, msg->encoding.c_str());
-      return;
-    }
-  } catch (const std::exception& e) {
+  std::string why;
+  p.image = grayFromImageMsg(msg, &why);
+  if (!p.image) {
     ++images_dropped_;
-    NODELET_ERROR_THROTTLE(2.0, "image at %.6f (encoding '%s') could not be converted: %s; dropped", p.t_s,
-                           msg->encoding.c_str(), e.what());
+    NODELET_ERROR_THROTTLE(2.0, "image at %.6f %s: dropped", p.t_s, why.c_str());
     return;
   }
   if (p.image->image.cols != config_.camera.width_px || p.image->image.rows != config_.camera.height_px) {
@@ -133,28 +123,38 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
                            p.image->image.cols, p.image->image.rows, config_.camera.width_px, config_.camera.height_px);
     return;
   }
-  switch (image_time_.check(p.t_s)) {
-    case TimeGuard::Verdict::kJumpBack:
-      restartLocked("image time jumped back to " + std::to_string(p.t_s) + " s (bag looped or restarted?)");
-      image_time_.check(p.t_s);
-      break;
-    case TimeGuard::Verdict::kNotIncreasing:
-    case TimeGuard::Verdict::kNonFinite:
-      ++images_dropped_;
-      NODELET_WARN_THROTTLE(1.0, "image stamp %.6f not after the previous one: dropped", p.t_s);
-      return;
-    case TimeGuard::Verdict::kOk: {
-      const int missing = image_time_.missingBefore(config_.camera.rate_hz);
-      if (missing > 0) {
-        frames_missing_ += static_cast<std::size_t>(missing);
-        NODELET_WARN("%d image(s) missing before %.3f (gap %.3f s; %zu in total): dropped by the subscriber queue "
-                     "or the driver",
-                     missing, p.t_s, image_time_.lastGap(), frames_missing_);
+  released_.clear();
+  image_time_.push(p, p.t_s, &released_);
+  using V = TimeGuard<PendingImage>::Verdict;
+  for (const auto& r : released_) {
+    switch (r.verdict) {
+      case V::kJumpBack:
+      case V::kJumpAhead:
+        // The IMU stream usually shows the same jump first and has restarted the front-end already.
+        if (imu_check_.hasStamp() && std::abs(imu_check_.lastStamp() - r.t_s) > 2.0 * ros_.time_jump_reset_s)
+          restartLocked("image " + r.message);
+        else
+          NODELET_WARN("image %s", r.message.c_str());
+        break;
+      case V::kNotIncreasing:
+      case V::kNonFinite:
+      case V::kWildStamp:
+        ++images_dropped_;
+        NODELET_WARN_THROTTLE(1.0, "image %s (a bag whose record order differs from its stamps?)", r.message.c_str());
+        continue;
+      case V::kOk: {
+        const int missing = image_time_.missingBefore(config_.camera.rate_hz);
+        if (missing > 0 && r.t_s == image_time_.last()) {
+          frames_missing_ += static_cast<std::size_t>(missing);
+          NODELET_WARN("%d image(s) missing before %.3f (gap %.3f s; %zu in total): dropped by the subscriber queue "
+                       "or the driver",
+                       missing, r.t_s, image_time_.lastGap(), frames_missing_);
+        }
+        break;
       }
-      break;
     }
+    pending_.push_back(r.item);
   }
-  pending_.push_back(p);
   while (pending_.size() > static_cast<std::size_t>(ros_.image_queue_size)) {
     ++images_dropped_;
     NODELET_WARN_THROTTLE(1.0, "image at %.6f dropped: no IMU up to its time and the wait queue is full",
@@ -169,7 +169,7 @@ void ImageProcessorNodelet::processReadyLocked() {
     drainImuLocked();
     if (pending_.empty()) return;
     const PendingImage& p = pending_.front();
-    const bool covered = imu_check_.time().hasLast() && imu_check_.time().last() >= p.t_s;
+    const bool covered = imu_check_.hasStamp() && imu_check_.lastStamp() >= p.t_s;
     const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;
     if (!covered && !waited_enough) return;
     if (!covered)
@@ -183,7 +183,21 @@ void ImageProcessorNodelet::processReadyLocked() {
 void ImageProcessorNodelet::processLocked(const PendingImage& p) {
   FeatureFrame frame;
   std::string warning;
-  if (!frontend_->process(p.image->image, p.t_s, &frame, &warning)) {
+  bool ok = false;
+  try {
+    if (static_cast<int>(++images_processed_) == ros_.test_throw_at_image)
+      throw std::runtime_error("fault injected by ros/test_throw_at_image");
+    ok = frontend_->process(p.image->image, p.t_s, &frame, &warning);
+  } catch (const std::exception& e) {
+    // An OpenCV or allocation failure inside the front-end must not take the manager down; its
+    // tracks may be half updated, so it starts afresh.
+    ++images_dropped_;
+    ++frontend_errors_;
+    NODELET_ERROR("front-end failed on the image at %.6f (%s): image dropped", p.t_s, e.what());
+    restartLocked("front-end exception");
+    return;
+  }
+  if (!ok) {
     ++images_dropped_;
     NODELET_WARN_THROTTLE(1.0, "image at %.6f refused by the front-end: %s", p.t_s, warning.c_str());
     return;

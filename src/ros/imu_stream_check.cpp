@@ -12,36 +12,52 @@ std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0, do
 }
 }  // namespace
 
-ImuStreamCheck::Result ImuStreamCheck::check(const ImuSample& s) {
-  Result r;
+void ImuStreamCheck::push(const ImuSample& s, std::vector<Result>* out) {
+  using V = TimeGuard<ImuSample>::Verdict;
   if (!s.allFinite()) {
     ++dropped_;
-    r.action = Action::kDrop;
-    r.message = format("IMU message at %.6f has NaN/Inf values: dropped (%.0f so far)", s.t_s,
-                       static_cast<double>(dropped_));
-    return r;
+    out->push_back({Action::kDrop, s,
+                    format("IMU message at %.6f has NaN/Inf values: dropped (%.0f so far)", s.t_s,
+                           static_cast<double>(dropped_))});
+    return;
   }
-  switch (time_.check(s.t_s)) {
-    case TimeGuard::Verdict::kJumpBack:
-      r.action = Action::kJumpBack;
-      r.message = format("IMU time jumped back from %.6f to %.6f s (bag looped or restarted?)", time_.last(), s.t_s);
-      return r;
-    case TimeGuard::Verdict::kNotIncreasing:
-    case TimeGuard::Verdict::kNonFinite:
-      ++dropped_;
-      r.action = Action::kDrop;
-      r.message = format("IMU stamp %.6f not after the previous one (%.6f): dropped", s.t_s, time_.last());
-      return r;
-    case TimeGuard::Verdict::kOk:
-      break;
+  released_.clear();
+  time_.push(s, s.t_s, &released_);
+  for (auto& r : released_) {
+    Result res;
+    res.sample = r.item;
+    switch (r.verdict) {
+      case V::kNonFinite:
+      case V::kNotIncreasing:
+        ++dropped_;
+        res.action = Action::kDrop;
+        res.message = "IMU " + r.message;
+        break;
+      case V::kWildStamp:
+        ++dropped_;
+        ++wild_;
+        res.action = Action::kDrop;
+        res.message = "IMU " + r.message;
+        break;
+      case V::kJumpBack:
+      case V::kJumpAhead:
+        ++restarts_;
+        res.action = Action::kRestart;
+        res.message = "IMU " + r.message;
+        break;
+      case V::kOk: {
+        res.action = Action::kUse;
+        const int missing = time_.missingBefore(rate_hz_);
+        if (missing > 0 && r.t_s == time_.last()) {
+          missing_ += static_cast<std::size_t>(missing);
+          res.message = format("IMU gap of %.3f s before %.6f (%.0f samples missing, %.0f in total)", time_.lastGap(),
+                               r.t_s, missing, static_cast<double>(missing_));
+        }
+        break;
+      }
+    }
+    out->push_back(std::move(res));
   }
-  const int missing = time_.missingBefore(rate_hz_);
-  if (missing > 0) {
-    missing_ += static_cast<std::size_t>(missing);
-    r.message = format("IMU gap of %.3f s before %.6f (%.0f samples missing, %.0f in total)", time_.lastGap(), s.t_s,
-                       missing, static_cast<double>(missing_));
-  }
-  return r;
 }
 
 }  // namespace mono_msckf

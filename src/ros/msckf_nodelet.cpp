@@ -36,9 +36,10 @@ void MsckfNodelet::onInit() {
   config_.print(os);
   NODELET_INFO("configuration:\n%s", os.str().c_str());
 
-  imu_check_.setJumpBack(ros_.time_jump_reset_s);
+  imu_check_.setTimeOptions(ros_.timeGuard());
   imu_check_.setRate(config_.imu_rate_hz);
-  frame_time_.setJumpBack(ros_.time_jump_reset_s);
+  frame_time_.setOptions(ros_.timeGuard());
+  inbox_.setCapacity(static_cast<std::size_t>(ros_.imu_inbox_capacity));
   // One gyro reading's variance: continuous density^2 times the sample rate.
   gyro_var_ = config_.estimator.propagator.noise.gyro_noise_density * config_.estimator.propagator.noise.gyro_noise_density *
               config_.imu_rate_hz;
@@ -77,17 +78,24 @@ void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
 
 void MsckfNodelet::drainImuLocked() {
   inbox_.drain(&batch_);
-  for (const ImuSample& s : batch_) handleImuLocked(s);
+  const std::size_t lost = inbox_.takeOverflow();
+  if (lost > 0) {
+    imu_inbox_overflow_ += lost;
+    NODELET_ERROR_THROTTLE(1.0, "IMU inbox full (the filter stalled?): %zu oldest samples dropped, %zu in total", lost,
+                           imu_inbox_overflow_);
+  }
+  for (const ImuSample& s : batch_) {
+    checked_.clear();
+    imu_check_.push(s, &checked_);
+    for (const ImuStreamCheck::Result& r : checked_) handleImuLocked(r);
+  }
 }
 
-void MsckfNodelet::handleImuLocked(const ImuSample& s) {
-  ImuStreamCheck::Result r = imu_check_.check(s);
-  if (r.action == ImuStreamCheck::Action::kJumpBack) {
-    resetLocked(r.message);
-    r = imu_check_.check(s);
-  }
+void MsckfNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
   if (!r.message.empty()) NODELET_WARN_THROTTLE(1.0, "%s", r.message.c_str());
-  if (r.action != ImuStreamCheck::Action::kUse) return;
+  if (r.action == ImuStreamCheck::Action::kDrop) return;
+  if (r.action == ImuStreamCheck::Action::kRestart) resetLocked(r.message);
+  const ImuSample& s = r.sample;
   ++imu_count_;
   last_gyro_ = s.gyro_rad_s;
   std::string warning;
@@ -117,6 +125,49 @@ void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
 
 void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
   drainImuLocked();
+  // The image stamp is camera time; the filter runs on IMU time.
+  const double t = msg->header.stamp.toSec() + config_.timeshift_cam_imu_s;
+  if (!(t > 0.0)) {
+    ++frames_dropped_;
+    NODELET_WARN_THROTTLE(1.0, "features stamp %.6f + timeshift_cam_imu %.6f s is not a positive time: dropped",
+                          msg->header.stamp.toSec(), config_.timeshift_cam_imu_s);
+    return;
+  }
+  released_frames_.clear();
+  frame_time_.push(msg, t, &released_frames_);
+  using V = TimeGuard<ImageFeaturesConstPtr>::Verdict;
+  for (const auto& r : released_frames_) {
+    switch (r.verdict) {
+      case V::kJumpBack:
+      case V::kJumpAhead:
+        // The IMU stream usually shows the same jump first and has reset the filter already.
+        if (imu_check_.hasStamp() && std::abs(imu_check_.lastStamp() - r.t_s) > 2.0 * ros_.time_jump_reset_s)
+          resetLocked("features " + r.message);
+        else
+          NODELET_WARN("features %s", r.message.c_str());
+        break;
+      case V::kNotIncreasing:
+      case V::kNonFinite:
+      case V::kWildStamp:
+        ++frames_dropped_;
+        NODELET_WARN_THROTTLE(1.0, "features %s", r.message.c_str());
+        continue;
+      case V::kOk: {
+        const int missing = frame_time_.missingBefore(config_.camera.rate_hz);
+        if (missing > 0 && r.t_s == frame_time_.last()) {
+          frames_missing_ += static_cast<std::size_t>(missing);
+          NODELET_WARN("%d frame(s) missing before %.3f (gap %.3f s): dropped upstream (queue full or camera)",
+                       missing, r.t_s, frame_time_.lastGap());
+        }
+        break;
+      }
+    }
+    processFeaturesLocked(r.item, r.t_s);
+  }
+  drainImuLocked();  // samples that arrived while this frame was processed
+}
+
+void MsckfNodelet::processFeaturesLocked(const ImageFeaturesConstPtr& msg, double t_s) {
   FeatureFrame frame;
   std::string why;
   if (!featuresFromMsg(*msg, &frame, &why)) {
@@ -124,29 +175,7 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
     NODELET_WARN_THROTTLE(1.0, "malformed features message at %.6f: %s; dropped", msg->header.stamp.toSec(), why.c_str());
     return;
   }
-  // The image stamp is camera time; the filter runs on IMU time.
-  frame.t_s += config_.timeshift_cam_imu_s;
-  switch (frame_time_.check(frame.t_s)) {
-    case TimeGuard::Verdict::kJumpBack:
-      resetLocked("feature time jumped back from " + std::to_string(frame_time_.last()) + " to " +
-                  std::to_string(frame.t_s) + " s (bag looped or restarted?)");
-      frame_time_.check(frame.t_s);
-      break;
-    case TimeGuard::Verdict::kNotIncreasing:
-    case TimeGuard::Verdict::kNonFinite:
-      ++frames_dropped_;
-      NODELET_WARN_THROTTLE(1.0, "features stamp %.6f not after the previous one: dropped", frame.t_s);
-      return;
-    case TimeGuard::Verdict::kOk: {
-      const int missing = frame_time_.missingBefore(config_.camera.rate_hz);
-      if (missing > 0) {
-        frames_missing_ += static_cast<std::size_t>(missing);
-        NODELET_WARN("%d frame(s) missing before %.3f (gap %.3f s): dropped upstream (queue full or camera)", missing,
-                     frame.t_s, frame_time_.lastGap());
-      }
-      break;
-    }
-  }
+  frame.t_s = t_s;
   ++frames_in_;
   EstimatorOutput out;
   std::string warning;
@@ -155,8 +184,8 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
     if (out.health == Health::kDiverged) {
       // The facade refuses frames once diverged until reset(): reset here, never stall.
       NODELET_ERROR("filter diverged (%s): resetting, re-initializing from a still scene", out.health_message.c_str());
+      noteDivergenceLocked(out);
       resetLocked("divergence");
-      frame_time_.check(frame.t_s);
     } else {
       NODELET_WARN_THROTTLE(1.0, "frame at %.6f dropped by the filter: %s", frame.t_s, warning.c_str());
     }
@@ -166,7 +195,6 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
   }
   if (!warning.empty()) last_warning_ = warning;
   drainOutputsLocked();
-  drainImuLocked();  // samples that arrived while this frame was processed
 }
 
 void MsckfNodelet::drainOutputsLocked() {
@@ -182,6 +210,7 @@ void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
   if (out.health == Health::kDiverged) {
     NODELET_ERROR("filter diverged at t = %.3f s (%s): resetting, re-initializing from a still scene", out.state.t_s,
                   out.health_message.c_str());
+    noteDivergenceLocked(out);
     resetLocked("divergence");
     return;
   }
@@ -223,14 +252,23 @@ void MsckfNodelet::publishImuRateOdomLocked() {
   odom_imu_pub_.publish(odom);
 }
 
+// The stream checks are not reset: they follow the stamps themselves (a jump of the timeline is
+// detected and confirmed there), and a reset must not make a wild stamp look like the new timeline.
 void MsckfNodelet::resetLocked(const std::string& why) {
   ++resets_;
   NODELET_WARN("resetting the filter: %s", why.c_str());
   estimator_->reset();
-  imu_check_.reset();
-  frame_time_.reset();
   path_.poses.clear();
   have_output_ = false;
+}
+
+// A divergence resets the filter at once, but /diagnostics must still show it: it stays ERROR until
+// the filter initializes again, and at least diverged_report_s of wall time.
+void MsckfNodelet::noteDivergenceLocked(const EstimatorOutput& out) {
+  ++divergences_;
+  divergence_message_ = "diverged at t = " + std::to_string(out.state.t_s) + " s: " + out.health_message +
+                        "; filter reset, re-initializing";
+  divergence_wall_ = ros::WallTime::now();
 }
 
 bool MsckfNodelet::resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
@@ -255,8 +293,9 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   const bool init = estimator_ && estimator_->initialized();
   if (!running_) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "invalid configuration: not running");
-  } else if (have_output_ && last_output_.health == Health::kDiverged) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "diverged: " + last_output_.health_message);
+  } else if (!divergence_message_.empty() &&
+             (!init || (ros::WallTime::now() - divergence_wall_).toSec() < kDivergenceReportS)) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, divergence_message_);
   } else if (!init) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not initialized (waiting for a still scene)");
   } else {
@@ -275,6 +314,10 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("frames dropped", frames_dropped_);
   stat.add("frames missing upstream", frames_missing_);
   stat.add("resets", resets_);
+  stat.add("divergences", divergences_);
+  stat.add("imu wild stamps dropped", imu_check_.wild());
+  stat.add("imu timeline restarts", imu_check_.restarts());
+  stat.add("imu inbox overflow", imu_inbox_overflow_);
   stat.add("last warning", last_warning_);
 }
 

@@ -5,7 +5,9 @@
 //
 // Usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--image-topic T] [--imu-topic T]
 //                [--no-asl-calibration] [--max-frames N] [--quiet]
-// The summary goes to stdout; its last line is REALTIME_FACTOR=<value>.
+// The summary goes to stdout; its last line is REALTIME_FACTOR=<value>. Exit code: 0 ok, 1 invalid
+// configuration or input (an input that cannot be read to its end: the trajectory up to
+// there is still written), 2 usage, 3 no pose at all.
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,6 +15,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <thread>
 #include <cstdio>
@@ -23,6 +26,7 @@
 #include <vector>
 
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/sequence_reader.h"
 #include "mono_msckf/ros/trajectory_writer.h"
 
@@ -161,6 +165,11 @@ class Prefetcher {
     cv_.notify_all();
     thread_.join();
   }
+  // An exception the reader let through (empty when none).
+  std::string error() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return error_;
+  }
   // Next frame in order; false at the end.
   bool next(Item* item) {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -176,7 +185,15 @@ class Prefetcher {
   void run() {
     while (true) {
       Item item;
-      const bool more = reader_->next(&item.t_s, &item.gray, &item.warning);
+      bool more = false;
+      try {
+        more = reader_->next(&item.t_s, &item.gray, &item.warning);
+      } catch (const std::exception& e) {
+        // Readers report their own errors; anything else must still end the run cleanly, not in
+        // std::terminate on this thread.
+        std::lock_guard<std::mutex> lock(mutex_);
+        error_ = std::string("reading the input failed: ") + e.what();
+      }
       std::unique_lock<std::mutex> lock(mutex_);
       if (!more) {
         done_ = true;
@@ -196,8 +213,232 @@ class Prefetcher {
   std::condition_variable cv_;
   std::deque<Item> queue_;
   bool done_ = false, stop_ = false;
+  std::string error_;
   std::thread thread_;
 };
+
+// Every IMU sample through the nodelets' stream check (lone wild stamps dropped, the stream kept),
+// then in stamp order: the runner merges IMU and images by stamp, as the nodelets see them.
+std::vector<ImuSample> cleanImu(const std::vector<ImuSample>& raw, ImuStreamCheck* check,
+                                const std::function<void(const std::string&)>& warn) {
+  std::vector<ImuSample> clean;
+  clean.reserve(raw.size());
+  std::vector<ImuStreamCheck::Result> out;
+  for (const ImuSample& s : raw) {
+    out.clear();
+    check->push(s, &out);
+    for (const ImuStreamCheck::Result& r : out) {
+      if (!r.message.empty()) warn(r.message);
+      if (r.action != ImuStreamCheck::Action::kDrop) clean.push_back(r.sample);
+    }
+  }
+  std::stable_sort(clean.begin(), clean.end(), [](const ImuSample& a, const ImuSample& b) { return a.t_s < b.t_s; });
+  std::vector<ImuSample> ordered;
+  ordered.reserve(clean.size());
+  for (const ImuSample& s : clean) {
+    if (!ordered.empty() && !(s.t_s > ordered.back().t_s)) {
+      check->countDropped();
+      continue;
+    }
+    ordered.push_back(s);
+  }
+  return ordered;
+}
+
+class OfflineRun {
+ public:
+  OfflineRun(const Args& args, const PipelineConfig& cfg) : args_(args), cfg_(cfg) {}
+
+  // Opens the input and the outputs; false (message printed) if one cannot be.
+  bool open() {
+    std::string error;
+    reader_ = openSequence(args_.input, args_.image_topic, args_.imu_topic, &error);
+    if (!reader_) return fail(error);
+    if (!makeDirs(args_.out)) return fail("cannot create " + args_.out);
+    if (!traj_.open(args_.out, &error) || !timing_.open(args_.out + "/timing.csv", &error)) return fail(error);
+    frontend_ = makeFrontend(cfg_);
+    estimator_ = makeEstimator(cfg_);
+    check_.setRate(cfg_.imu_rate_hz);
+    imu_ = cleanImu(reader_->imu(), &check_, [this](const std::string& w) { warn(w); });
+    std::printf("input: %s: %zu images, %zu IMU samples (%zu usable)\n", reader_->describe().c_str(),
+                reader_->numImages(), reader_->imu().size(), imu_.size());
+    return true;
+  }
+
+  void run() {
+    Progress progress(reader_->numImages(), !args_.quiet && ::isatty(2));
+    run_start_ = Clock::now();
+    Prefetcher prefetch(reader_.get(), 8);
+    Prefetcher::Item item;
+    while (prefetch.next(&item)) {
+      if (args_.max_frames >= 0 && static_cast<long>(frames_) >= args_.max_frames) break;
+      processImage(item);
+      progress.update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
+    }
+    wall_s_ = msSince(run_start_) * 1e-3;
+    read_error_ = reader_->error();
+    if (read_error_.empty()) read_error_ = prefetch.error();
+  }
+
+  // Prints the summary; the exit code: 0 ok, 1 the input could not be read to its end, 3 no pose.
+  int summary() const {
+    const double data_s = last_t_ - first_t_;
+    const double rtf = wall_s_ > 0.0 ? data_s / wall_s_ : 0.0;
+    std::printf("frames: %zu processed, %zu refused or unreadable; IMU: %zu fed, %zu dropped (%zu lone wild stamps); "
+                "filter resets: %zu\n",
+                frames_, frames_bad_, imu_fed_, check_.dropped() + imu_refused_, check_.wild(), resets_);
+    std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
+                args_.out.c_str(), args_.out.c_str());
+    if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene found)\n");
+    std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
+                percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
+    std::printf("data %.2f s in %.2f s wall\n", data_s, wall_s_);
+    if (!read_error_.empty())
+      std::fprintf(stderr, "offline: error: %s; the trajectory up to there is written\n", read_error_.c_str());
+    std::printf("REALTIME_FACTOR=%.2f\n", rtf);
+    if (!read_error_.empty()) return 1;
+    return traj_.lines() > 0 ? 0 : 3;
+  }
+
+ private:
+  static bool fail(const std::string& msg) {
+    std::fprintf(stderr, "offline: %s\n", msg.c_str());
+    return false;
+  }
+
+  // Every warning counts; the first ones are printed, then one in 100 (a long run stays readable).
+  // always: a line that must never be thinned out (a divergence).
+  void warn(const std::string& w, bool always = false) {
+    if (always || warnings_printed_ < 20 || warnings_printed_ % 100 == 0)
+      std::fprintf(stderr, "\nwarning: %s\n", w.c_str());
+    ++warnings_printed_;
+  }
+
+  void feedImu(const ImuSample& s) {
+    frontend_->addImu(s);
+    std::string w;
+    const auto t0 = Clock::now();
+    if (!estimator_->addImu(s, &w)) ++imu_refused_;
+    imu_backend_ms_ += msSince(t0);
+    if (!w.empty()) warn("IMU " + w);
+    ++imu_fed_;
+  }
+
+  // IMU up to t, then the first sample after t: the IMU covers the image time.
+  void feedImuUpTo(double t) {
+    while (next_imu_ < imu_.size() && imu_[next_imu_].t_s <= t) feedImu(imu_[next_imu_++]);
+    if (next_imu_ < imu_.size() && (next_imu_ == 0 || imu_[next_imu_ - 1].t_s < t)) feedImu(imu_[next_imu_++]);
+  }
+
+  void processImage(const Prefetcher::Item& item) {
+    if (item.gray.empty()) {
+      ++frames_bad_;
+      warn(item.warning);
+      return;
+    }
+    const double t = item.t_s + cfg_.timeshift_cam_imu_s;
+    if (!(t > 0.0)) {
+      ++frames_bad_;
+      warn("image stamp " + std::to_string(item.t_s) + " + timeshift_cam_imu is not a positive time: dropped");
+      return;
+    }
+    if (frames_ == 0) first_t_ = t;
+    feedImuUpTo(t);
+
+    FrameTiming ft;
+    ft.t_s = t;
+    FeatureFrame frame;
+    std::string warning;
+    auto t0 = Clock::now();
+    const bool have_frame = frontend_->process(item.gray, t, &frame, &warning);
+    ft.frontend_ms = msSince(t0);
+    if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
+    ft.backend_ms = imu_backend_ms_;
+    imu_backend_ms_ = 0.0;
+    if (have_frame) {
+      ft.fe = frame.timings;
+      ft.features = static_cast<int>(frame.features.size());
+      ft.max_displacement_px = frame.max_displacement_px;
+      EstimatorOutput out;
+      t0 = Clock::now();
+      const bool ok = estimator_->addFeatures(frame, &out, &warning);
+      ft.backend_ms += msSince(t0);
+      if (!warning.empty()) warn("filter at " + std::to_string(t) + ": " + warning);
+      // A refused frame of a diverged filter comes back with !ok: handled like any diverged output.
+      if ((ok && out.frame_processed) || out.health == Health::kDiverged) handleOutput(out, &ft);
+      while (estimator_->popOutput(&out)) handleOutput(out, nullptr);
+    } else {
+      ++frames_bad_;
+    }
+    timing_.write(ft);
+    fe_ms_.push_back(ft.frontend_ms);
+    be_ms_.push_back(ft.backend_ms);
+    ++frames_;
+    last_t_ = t;
+  }
+
+  void handleOutput(const EstimatorOutput& out, FrameTiming* ft) {
+    if (out.just_initialized) {
+      init_t_ = out.state.t_s;
+      std::printf("initialized at t = %.3f s (%.2f s after the first image)\n", init_t_, init_t_ - first_t_);
+    }
+    if (out.health == Health::kDiverged) {
+      // The one place the runner reacts to a divergence, as the nodelet does: reset, re-initialize.
+      ++resets_;
+      warn("filter diverged at " + std::to_string(out.frame_t_s) + " (" + out.health_message + "): reset", true);
+      estimator_->reset();
+      return;
+    }
+    if (out.initialized) traj_.write(out.state, out.P_imu);
+    if (ft) {
+      ft->be = out.timings;
+      ft->features_used = out.features_used;
+      ft->initialized = out.initialized;
+      ft->zupt = out.zupt_applied;
+    }
+  }
+
+  const Args& args_;
+  const PipelineConfig& cfg_;
+  std::unique_ptr<SequenceReader> reader_;
+  std::unique_ptr<Frontend> frontend_;
+  std::unique_ptr<Estimator> estimator_;
+  TrajectoryWriter traj_;
+  TimingWriter timing_;
+  ImuStreamCheck check_;
+  std::vector<ImuSample> imu_;
+  std::size_t next_imu_ = 0, imu_fed_ = 0, imu_refused_ = 0, frames_ = 0, frames_bad_ = 0, resets_ = 0;
+  std::size_t warnings_printed_ = 0;
+  double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
+  std::vector<double> fe_ms_, be_ms_;
+  Clock::time_point run_start_;
+  std::string read_error_;
+};
+
+// The configuration file, then an ASL folder's own calibration over it; false (printed) if invalid.
+bool loadConfig(const Args& args, PipelineConfig* cfg) {
+  std::string error;
+  if (!loadPipelineConfigFile(args.config, cfg, &error)) {
+    std::fprintf(stderr, "offline: invalid configuration %s:\n%s\n", args.config.c_str(), error.c_str());
+    return false;
+  }
+  std::printf("config: %s\n", args.config.c_str());
+  struct stat st;
+  if (args.asl_calibration && ::stat(args.input.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+    std::string applied;
+    if (!applyAslCalibration(args.input, cfg, &applied, &error)) {
+      std::fprintf(stderr, "offline: the ASL folder's calibration is invalid:\n%s\n", error.c_str());
+      return false;
+    }
+    if (!applied.empty()) std::printf("ASL folder calibration used over the config's:\n%s", applied.c_str());
+  }
+  if (!args.quiet) {
+    std::ostringstream os;
+    cfg->print(os);
+    std::printf("%s", os.str().c_str());
+  }
+  return true;
+}
 
 }  // namespace
 
@@ -205,163 +446,10 @@ int main(int argc, char** argv) {
   Args args;
   int rc = 0;
   if (!parseArgs(argc, argv, &args, &rc)) return rc;
-
   PipelineConfig cfg;
-  std::string error;
-  if (!loadPipelineConfigFile(args.config, &cfg, &error)) {
-    std::fprintf(stderr, "offline: invalid configuration %s:\n%s\n", args.config.c_str(), error.c_str());
-    return 1;
-  }
-  std::printf("config: %s\n", args.config.c_str());
-  struct stat st;
-  if (args.asl_calibration && ::stat(args.input.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-    std::string applied;
-    if (!applyAslCalibration(args.input, &cfg, &applied, &error)) {
-      std::fprintf(stderr, "offline: the ASL folder's calibration is invalid:\n%s\n", error.c_str());
-      return 1;
-    }
-    if (!applied.empty()) std::printf("ASL folder calibration used over the config's:\n%s", applied.c_str());
-  }
-  {
-    std::ostringstream os;
-    cfg.print(os);
-    if (!args.quiet) std::printf("%s", os.str().c_str());
-  }
-
-  std::unique_ptr<SequenceReader> reader = openSequence(args.input, args.image_topic, args.imu_topic, &error);
-  if (!reader) {
-    std::fprintf(stderr, "offline: %s\n", error.c_str());
-    return 1;
-  }
-  if (!makeDirs(args.out)) {
-    std::fprintf(stderr, "offline: cannot create %s\n", args.out.c_str());
-    return 1;
-  }
-  TrajectoryWriter traj;
-  TimingWriter timing;
-  if (!traj.open(args.out, &error) || !timing.open(args.out + "/timing.csv", &error)) {
-    std::fprintf(stderr, "offline: %s\n", error.c_str());
-    return 1;
-  }
-  std::unique_ptr<Frontend> frontend = makeFrontend(cfg);
-  std::unique_ptr<Estimator> estimator = makeEstimator(cfg);
-
-  const std::vector<ImuSample>& imu = reader->imu();
-  std::printf("input: %s: %zu images, %zu IMU samples\n", reader->describe().c_str(), reader->numImages(), imu.size());
-
-  std::size_t next_imu = 0, imu_fed = 0, imu_dropped = 0, frames = 0, frames_bad = 0, resets = 0;
-  double last_imu_t = -1e300, first_t = 0.0, last_t = 0.0, init_t = -1.0;
-  double imu_backend_ms = 0.0;
-  std::vector<double> fe_ms, be_ms;
-  std::size_t warnings_printed = 0;
-  auto warn = [&](const std::string& w) {
-    // Every warning counts; the first ones are printed, then one in 100 (a long run stays readable).
-    if (warnings_printed < 20 || warnings_printed % 100 == 0) std::fprintf(stderr, "\nwarning: %s\n", w.c_str());
-    ++warnings_printed;
-  };
-  auto feedImu = [&](const ImuSample& s) {
-    if (!s.allFinite() || s.t_s <= last_imu_t) {
-      ++imu_dropped;
-      return;
-    }
-    last_imu_t = s.t_s;
-    frontend->addImu(s);
-    std::string w;
-    const auto t0 = Clock::now();
-    const bool ok = estimator->addImu(s, &w);
-    imu_backend_ms += msSince(t0);
-    if (!ok) ++imu_dropped;
-    if (!w.empty()) warn("IMU " + w);
-    ++imu_fed;
-  };
-  auto handleOutput = [&](const EstimatorOutput& out, FrameTiming* ft) {
-    if (out.just_initialized) {
-      init_t = out.state.t_s;
-      std::printf("initialized at t = %.3f s (%.2f s after the first image)\n", init_t, init_t - first_t);
-    }
-    if (out.health == Health::kDiverged) {
-      ++resets;
-      warn("filter diverged at " + std::to_string(out.state.t_s) + " (" + out.health_message + "): reset");
-      estimator->reset();
-      return;
-    }
-    if (out.initialized) traj.write(out.state, out.P_imu);
-    if (ft) {
-      ft->be = out.timings;
-      ft->features_used = out.features_used;
-      ft->initialized = out.initialized;
-      ft->zupt = out.zupt_applied;
-    }
-  };
-
-  Progress progress(reader->numImages(), !args.quiet && ::isatty(2));
-  const auto run_start = Clock::now();
-  Prefetcher prefetch(reader.get(), 8);
-  Prefetcher::Item item;
-  std::string warning;
-  while (prefetch.next(&item)) {
-    if (args.max_frames >= 0 && static_cast<long>(frames) >= args.max_frames) break;
-    const double t_cam = item.t_s;
-    const cv::Mat& gray = item.gray;
-    if (gray.empty()) {
-      ++frames_bad;
-      warn(item.warning);
-      continue;
-    }
-    const double t = t_cam + cfg.timeshift_cam_imu_s;
-    if (frames == 0) first_t = t;
-    // IMU up to t, then the first sample after t: the IMU covers the image time.
-    while (next_imu < imu.size() && imu[next_imu].t_s <= t) feedImu(imu[next_imu++]);
-    if (next_imu < imu.size() && last_imu_t < t) feedImu(imu[next_imu++]);
-
-    FrameTiming ft;
-    ft.t_s = t;
-    FeatureFrame frame;
-    auto t0 = Clock::now();
-    const bool have_frame = frontend->process(gray, t, &frame, &warning);
-    ft.frontend_ms = msSince(t0);
-    if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
-    ft.backend_ms = imu_backend_ms;
-    imu_backend_ms = 0.0;
-    if (have_frame) {
-      ft.fe = frame.timings;
-      ft.features = static_cast<int>(frame.features.size());
-      ft.max_displacement_px = frame.max_displacement_px;
-      EstimatorOutput out;
-      t0 = Clock::now();
-      const bool ok = estimator->addFeatures(frame, &out, &warning);
-      ft.backend_ms += msSince(t0);
-      if (!warning.empty()) warn("filter at " + std::to_string(t) + ": " + warning);
-      if (ok && out.frame_processed) {
-        handleOutput(out, &ft);
-      } else if (!ok && out.health == Health::kDiverged) {
-        ++resets;  // the facade refuses frames once diverged: reset, as the nodelet does
-        warn("filter diverged at " + std::to_string(t) + " (" + out.health_message + "): reset");
-        estimator->reset();
-      }
-      while (estimator->popOutput(&out)) handleOutput(out, nullptr);
-    } else {
-      ++frames_bad;
-    }
-    timing.write(ft);
-    fe_ms.push_back(ft.frontend_ms);
-    be_ms.push_back(ft.backend_ms);
-    ++frames;
-    last_t = t;
-    progress.update(frames, last_t - first_t, msSince(run_start) * 1e-3);
-  }
-  const double wall_s = msSince(run_start) * 1e-3;
-  const double data_s = last_t - first_t;
-  const double rtf = wall_s > 0.0 ? data_s / wall_s : 0.0;
-
-  std::printf("frames: %zu processed, %zu refused or unreadable; IMU: %zu fed, %zu dropped; filter resets: %zu\n",
-              frames, frames_bad, imu_fed, imu_dropped, resets);
-  std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj.lines(),
-              args.out.c_str(), args.out.c_str());
-  if (init_t < 0.0) std::printf("warning: the filter never initialized (no still scene found)\n");
-  std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
-              percentile(fe_ms, 0.5), percentile(fe_ms, 0.95), percentile(be_ms, 0.5), percentile(be_ms, 0.95));
-  std::printf("data %.2f s in %.2f s wall\n", data_s, wall_s);
-  std::printf("REALTIME_FACTOR=%.2f\n", rtf);
-  return traj.lines() > 0 ? 0 : 3;
+  if (!loadConfig(args, &cfg)) return 1;
+  OfflineRun run(args, cfg);
+  if (!run.open()) return 1;
+  run.run();
+  return run.summary();
 }

@@ -116,6 +116,8 @@ class AslReader : public SequenceReader {
   std::size_t next_ = 0;
 };
 
+// Reads what it can of a bag: a message that cannot be read (a corrupt chunk, a bad record) ends
+// that stream there, with the position in error(); what came before is still used.
 class BagReader : public SequenceReader {
  public:
   bool open(const std::string& path, const std::string& image_topic, const std::string& imu_topic,
@@ -123,78 +125,137 @@ class BagReader : public SequenceReader {
     path_ = path;
     try {
       bag_.open(path, rosbag::bagmode::Read);
-      rosbag::View imu_view(bag_, rosbag::TopicQuery(imu_topic));
-      for (const rosbag::MessageInstance& m : imu_view) {
-        sensor_msgs::Imu::ConstPtr msg = m.instantiate<sensor_msgs::Imu>();
-        if (msg) imu_.push_back(imuFromMsg(*msg));
-      }
-      view_.reset(new rosbag::View(bag_, rosbag::TopicQuery(image_topic)));
-      // Header stamps (not record times) order the frames, as in the nodelets.
-      for (const rosbag::MessageInstance& m : *view_) {
-        if (m.getDataType() == "sensor_msgs/Image") {
-          sensor_msgs::Image::ConstPtr msg = m.instantiate<sensor_msgs::Image>();
-          if (msg) frames_.emplace_back(msg->header.stamp.toSec(), frames_.size());
-        } else if (m.getDataType() == "sensor_msgs/CompressedImage") {
-          sensor_msgs::CompressedImage::ConstPtr msg = m.instantiate<sensor_msgs::CompressedImage>();
-          if (msg) frames_.emplace_back(msg->header.stamp.toSec(), frames_.size());
-        }
-      }
     } catch (const std::exception& e) {
-      *error = "cannot read bag " + path + ": " + e.what();
+      *error = "cannot open bag " + path + ": " + e.what() +
+               " (truncated or never closed? `rosbag reindex` repairs an unindexed bag)";
       return false;
     }
+    readImu(imu_topic);
+    readFrameIndex(image_topic);
     if (imu_.empty()) {
-      *error = "bag " + path + " has no sensor_msgs/Imu on " + imu_topic;
+      *error = "bag " + path + " has no readable sensor_msgs/Imu on " + imu_topic + (error_.empty() ? "" : ": " + error_);
       return false;
     }
     if (frames_.empty()) {
-      *error = "bag " + path + " has no sensor_msgs/Image or CompressedImage on " + image_topic;
+      *error = "bag " + path + " has no readable sensor_msgs/Image or CompressedImage on " + image_topic +
+               (error_.empty() ? "" : ": " + error_);
       return false;
     }
-    it_ = view_->begin();
     return true;
   }
 
   const std::vector<ImuSample>& imu() const override { return imu_; }
-  std::size_t numImages() const override { return frames_.size(); }
+  std::size_t numImages() const override { return order_.size(); }
+  std::string error() const override { return error_; }
+
+  // Frames in header-stamp order, whatever the record order (a driver or a merge can record them
+  // out of order; the filter needs them in time order).
   bool next(double* t_s, cv::Mat* gray, std::string* warning) override {
     warning->clear();
-    for (; it_ != view_->end(); ++it_) {
-      const rosbag::MessageInstance& m = *it_;
-      if (m.getDataType() == "sensor_msgs/Image") {
-        sensor_msgs::Image::ConstPtr msg = m.instantiate<sensor_msgs::Image>();
-        if (!msg) continue;
-        *t_s = msg->header.stamp.toSec();
-        try {
-          *gray = cv_bridge::toCvCopy(msg, sensor_msgs::image_encodings::MONO8)->image;
-        } catch (const std::exception& e) {
-          gray->release();
-          *warning = "image at " + std::to_string(*t_s) + " (encoding " + msg->encoding + "): " + e.what();
-        }
-        ++it_;
-        return true;
+    if (next_ >= order_.size()) return false;
+    const std::size_t k = order_[next_++];
+    *t_s = frames_[k].t_s;
+    try {
+      decode(frames_[k].msg, *t_s, gray, warning);
+    } catch (const std::exception& e) {
+      // Past the index, a record that cannot be read: the rest of the bag is not trusted.
+      noteError("image message " + std::to_string(k + 1) + " of " + std::to_string(frames_.size()) + " (stamp " +
+                std::to_string(*t_s) + " s)", e.what());
+      next_ = order_.size();
+      return false;
+    }
+    return true;
+  }
+  std::string describe() const override {
+    if (reordered_ == 0) return "bag " + path_;
+    return "bag " + path_ + " (" + std::to_string(reordered_) +
+           " images recorded out of stamp order: read in stamp order)";
+  }
+
+ private:
+  struct FrameRef {
+    double t_s;
+    rosbag::MessageInstance msg;
+  };
+
+  void noteError(const std::string& where, const std::string& what) {
+    if (error_.empty()) error_ = "bag " + path_ + ": " + where + " unreadable (" + what + ")";
+  }
+
+  void readImu(const std::string& topic) {
+    std::size_t n = 0;
+    try {
+      rosbag::View view(bag_, rosbag::TopicQuery(topic));
+      for (const rosbag::MessageInstance& m : view) {
+        ++n;
+        sensor_msgs::Imu::ConstPtr msg = m.instantiate<sensor_msgs::Imu>();
+        if (msg) imu_.push_back(imuFromMsg(*msg));
       }
-      if (m.getDataType() == "sensor_msgs/CompressedImage") {
-        sensor_msgs::CompressedImage::ConstPtr msg = m.instantiate<sensor_msgs::CompressedImage>();
-        if (!msg) continue;
-        *t_s = msg->header.stamp.toSec();
-        *gray = cv::imdecode(msg->data, cv::IMREAD_GRAYSCALE);
-        if (gray->empty()) *warning = "compressed image at " + std::to_string(*t_s) + " could not be decoded";
-        ++it_;
-        return true;
+    } catch (const std::exception& e) {
+      noteError("IMU message " + std::to_string(n) + " on " + topic + " (after stamp " +
+                    (imu_.empty() ? std::string("none") : std::to_string(imu_.back().t_s)) + " s)",
+                e.what());
+    }
+  }
+
+  void readFrameIndex(const std::string& topic) {
+    std::size_t n = 0;
+    try {
+      view_.reset(new rosbag::View(bag_, rosbag::TopicQuery(topic)));
+      for (const rosbag::MessageInstance& m : *view_) {
+        ++n;
+        double t = 0.0;
+        if (!headerStamp(m, &t)) continue;
+        frames_.push_back({t, m});
       }
+    } catch (const std::exception& e) {
+      noteError("image message " + std::to_string(n) + " on " + topic, e.what());
+    }
+    order_.resize(frames_.size());
+    for (std::size_t i = 0; i < order_.size(); ++i) order_[i] = i;
+    std::stable_sort(order_.begin(), order_.end(),
+                     [this](std::size_t a, std::size_t b) { return frames_[a].t_s < frames_[b].t_s; });
+    for (std::size_t i = 0; i < order_.size(); ++i) reordered_ += order_[i] != i;
+  }
+
+  static bool headerStamp(const rosbag::MessageInstance& m, double* t) {
+    if (m.getDataType() == "sensor_msgs/Image") {
+      sensor_msgs::Image::ConstPtr msg = m.instantiate<sensor_msgs::Image>();
+      if (msg) *t = msg->header.stamp.toSec();
+      return msg != nullptr;
+    }
+    if (m.getDataType() == "sensor_msgs/CompressedImage") {
+      sensor_msgs::CompressedImage::ConstPtr msg = m.instantiate<sensor_msgs::CompressedImage>();
+      if (msg) *t = msg->header.stamp.toSec();
+      return msg != nullptr;
     }
     return false;
   }
-  std::string describe() const override { return "bag " + path_; }
 
- private:
+  static void decode(const rosbag::MessageInstance& m, double t_s, cv::Mat* gray, std::string* warning) {
+    gray->release();
+    if (m.getDataType() == "sensor_msgs/Image") {
+      sensor_msgs::Image::ConstPtr msg = m.instantiate<sensor_msgs::Image>();
+      std::string why;
+      cv_bridge::CvImageConstPtr img = grayFromImageMsg(msg, &why);
+      if (img) *gray = img->image.clone();  // the shared mono8 view dies with img
+      else *warning = "image at " + std::to_string(t_s) + " " + why + ": dropped";
+      return;
+    }
+    sensor_msgs::CompressedImage::ConstPtr msg = m.instantiate<sensor_msgs::CompressedImage>();
+    if (!msg->data.empty()) *gray = cv::imdecode(msg->data, cv::IMREAD_GRAYSCALE);
+    if (gray->empty()) *warning = "compressed image at " + std::to_string(t_s) + " could not be decoded";
+  }
+
   std::string path_;
   rosbag::Bag bag_;
-  std::unique_ptr<rosbag::View> view_;
-  rosbag::View::iterator it_;
+  std::unique_ptr<rosbag::View> view_;  // owns what the MessageInstances of frames_ point into
   std::vector<ImuSample> imu_;
-  std::vector<std::pair<double, std::size_t>> frames_;
+  std::vector<FrameRef> frames_;       // record order
+  std::vector<std::size_t> order_;     // indices into frames_, header-stamp order
+  std::size_t next_ = 0;
+  std::size_t reordered_ = 0;
+  std::string error_;
 };
 
 }  // namespace

@@ -4,9 +4,7 @@ image at 20 Hz, IMU at 200 Hz) on /cam0/image_raw and /imu0 and, in between, ima
 encoding, a wrong size and a truncated buffer, IMU messages with NaN, and a timestamp jump back (as
 when a bag loops). Checks that each is logged (rosout) and dropped or answered by a reset, that both
 nodelets keep running (manager lists them, features keep flowing) and that the reset service works."""
-import math
 import os
-import random
 import sys
 import threading
 import time
@@ -22,24 +20,14 @@ from std_srvs.srv import Trigger
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from ros_messages import H, W, image_msg, imu_msg, textured_image  # noqa: E402
+
 NS = "/mono_msckf"
-W, H = 752, 480
 
 
 def log(msg):
     sys.stdout.write(str(msg) + "\n")
     sys.stdout.flush()
-
-
-def textured_image(seed=3, block=24):
-    """Random gray blocks: corners everywhere, identical in every frame (a still scene)."""
-    rnd = random.Random(seed)
-    cols = [[rnd.randint(20, 235) for _ in range(W // block + 1)] for _ in range(H // block + 1)]
-    rows = []
-    for y in range(H):
-        r = cols[y // block]
-        rows.append(bytes(r[x // block] for x in range(W)))
-    return b"".join(rows)
 
 
 class BadInputTest(unittest.TestCase):
@@ -50,6 +38,7 @@ class BadInputTest(unittest.TestCase):
         cls.logs = []
         cls.features = 0
         cls.diag = {}
+        cls.errors = []
         rospy.Subscriber("/rosout", Log, cls.on_log, queue_size=1000)
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag, queue_size=10)
         from mono_msckf.msg import ImageFeatures
@@ -75,6 +64,8 @@ class BadInputTest(unittest.TestCase):
             for s in msg.status:
                 if "filter" in s.name:
                     cls.diag = {kv.key: kv.value for kv in s.values}
+                    if s.level == s.ERROR:
+                        cls.errors.append(s.message)
 
     @classmethod
     def on_features(cls, msg):
@@ -82,26 +73,10 @@ class BadInputTest(unittest.TestCase):
             cls.features += 1
 
     def imu(self, t, nan=False):
-        m = Imu()
-        m.header.stamp = rospy.Time.from_sec(t)
-        m.header.frame_id = "imu"
-        rnd = random.gauss
-        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (
-            rnd(0, 0.002), rnd(0, 0.002), float("nan") if nan else rnd(0, 0.002))
-        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = (
-            rnd(0, 0.02), rnd(0, 0.02), 9.81 + rnd(0, 0.02))
-        return m
+        return imu_msg(t, nan=nan)
 
-    def img(self, t, encoding="mono8", width=W, height=H, data=None, step=None):
-        m = Image()
-        m.header.stamp = rospy.Time.from_sec(t)
-        m.header.frame_id = "cam0"
-        m.width, m.height, m.encoding = width, height, encoding
-        bpp = {"mono8": 1, "bgr8": 3, "32FC1": 4}[encoding]
-        m.step = step if step is not None else width * bpp
-        m.data = data if data is not None else (self.image if (width, height, bpp) == (W, H, 1) else
-                                                bytes(width * height * bpp))
-        return m
+    def img(self, t, **kw):
+        return image_msg(t, self.image, **kw)
 
     def stream(self, t0, seconds, bad_image=None):
         """Good IMU at 200 Hz and images at 20 Hz from t0, in real time; bad_image(k, t) may replace
@@ -141,6 +116,24 @@ class BadInputTest(unittest.TestCase):
         for i in range(5):
             self.imu_pub.publish(self.imu(t + 0.001 * i, nan=True))
         t = self.stream(t + 0.01, 1.0)
+        # Lone wild stamps in a good stream: IMU 1000 s ahead and 2 s back, an image 1000 s ahead, an
+        # image whose stamp + timeshift (-2 ms, bad_input.test) is negative: dropped, no reset.
+        time.sleep(1.2)
+        with self.lock:
+            resets_before = int(self.diag.get("resets", "0"))
+        self.imu_pub.publish(self.imu(t + 1000.0))
+        t = self.stream(t, 0.2)
+        self.imu_pub.publish(self.imu(t - 2.0))
+        self.img_pub.publish(self.img(t + 1000.0))
+        self.img_pub.publish(self.img(0.001))
+        t = self.stream(t, 1.0)
+        time.sleep(1.2)
+        with self.lock:
+            resets_wild = int(self.diag.get("resets", "0")) - resets_before
+            wild = int(self.diag.get("imu wild stamps dropped", "0"))
+        log("lone wild stamps: %d IMU dropped as wild, %d resets" % (wild, resets_wild))
+        self.assertEqual(resets_wild, 0, "a lone wild stamp reset the filter")
+        self.assertGreaterEqual(wild, 2, "the far-future / far-past IMU stamps were not dropped as wild")
         # Timestamp jump back by 10 s (a bag looping).
         t = self.stream(t - 10.0, 2.0)
         with self.lock:
@@ -155,7 +148,9 @@ class BadInputTest(unittest.TestCase):
         checks = [("encoding '32FC1'", "wrong encoding"), ("is 640x480 but camera/resolution is 752x480", "wrong size"),
                   ("is malformed", "truncated image"), ("NaN", "NaN IMU"),
                   ("jumped back", "time jump back"), ("resetting the filter", "filter reset"),
-                  ("front-end restarted", "front-end restart")]
+                  ("front-end restarted", "front-end restart"), ("lone stamp", "wild stamp"),
+                  ("is not a positive time", "negative shifted stamp"),
+                  ("front-end failed on the image", "front-end exception")]
         for text, what in checks:
             log("%-20s logged: %s" % (what, self.logged(text)))
         for text, what in checks:
@@ -177,6 +172,25 @@ class BadInputTest(unittest.TestCase):
         t = self.stream(t, 1.0)
         with self.lock:
             self.assertGreater(self.features, f1, "features stopped after the reset service")
+
+    def test_z_divergence_shows_on_diagnostics(self):
+        """After the still start, 0.4 s of 120 m/s^2 (as from a broken accelerometer) drive the speed
+        past max_speed_m_s: the filter resets at once, and /diagnostics must still show the ERROR."""
+        t = rospy.Time.now().to_sec() + 20.0  # after anything the other test published
+        t = self.stream(t, 2.5)
+        with self.lock:
+            self.errors.clear()
+        n = 80
+        for k in range(n):
+            self.imu_pub.publish(imu_msg(t + 0.005 * k, accel=(120.0, 0.0, 9.81)))
+            if k % 10 == 0:
+                self.img_pub.publish(self.img(t + 0.005 * k))
+            time.sleep(0.005)
+        t = self.stream(t + 0.005 * n, 2.5)
+        with self.lock:
+            errors = list(self.errors)
+        log("diagnostics ERROR messages after the fault: %s" % errors[:3])
+        self.assertTrue(any("diverged" in e for e in errors), "no ERROR 'diverged' on /diagnostics")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "mono_msckf/core/config/param_source.h"
+#include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
 
@@ -19,10 +20,17 @@ struct AdapterOptions {
   int image_queue_size = 20;           // subscriber queue [images]
   int features_queue_size = 50;        // subscriber queue [feature frames]
   double max_imu_wait_s = 1.0;         // a frame waits at most this much newer-image time for IMU covering it [s]
-  double time_jump_reset_s = 0.5;      // a timestamp this far behind the newest one is a jump back: reset [s]
+  double time_jump_reset_s = 0.5;      // a timestamp this far behind the newest one may be a jump back [s]
+  double time_jump_ahead_s = 1.0;      // a timestamp this far ahead of the newest one may be a jump ahead [s]
+  int time_jump_confirm = 3;           // messages after such a stamp that confirm the jump (else it is dropped)
+  int imu_inbox_capacity = 4000;       // IMU samples waiting for a busy nodelet, at most (oldest dropped) [samples]
   double diagnostics_period_s = 1.0;   // diagnostics publishing period [s]
+  // Test hook (0 = off): the image nodelet throws inside the front-end call on its N-th image, so
+  // that a test can show the exception is caught and the pipeline goes on.
+  int test_throw_at_image = 0;
 
   std::string validate() const;
+  TimeGuardOptions timeGuard() const { return {time_jump_reset_s, time_jump_ahead_s, time_jump_confirm}; }
 };
 
 // Reads every ros/ key (all optional, defaults above), then validates; errors go to the reader.

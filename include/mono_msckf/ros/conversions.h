@@ -4,9 +4,11 @@
 
 #include <string>
 
+#include <cv_bridge/cv_bridge.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/time.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud2.h>
 
@@ -18,12 +20,19 @@
 namespace mono_msckf {
 
 inline double toSec(const ros::Time& t) { return t.toSec(); }
-ros::Time toRosTime(double t_s);
+ros::Time toRosTime(double t_s);  // never throws: clamped to the range ros::Time holds
 
 // Raw IMU reading; the caller checks allFinite() (a NaN message is dropped, not converted).
 ImuSample imuFromMsg(const sensor_msgs::Imu& msg);
 
 void featuresToMsg(const FeatureFrame& frame, const std::string& camera_frame, ImageFeatures* msg);
+// False (with *why) if width, height and step do not fit the data (cv_bridge trusts them and would
+// read past the buffer).
+bool imageMsgLooksValid(const sensor_msgs::Image& msg, std::string* why);
+// The 8-bit gray image the front-end takes: mono8 shared as is (no copy), 8-bit color converted;
+// null (with *why) for a malformed message or any other encoding. Never throws.
+cv_bridge::CvImageConstPtr grayFromImageMsg(const sensor_msgs::ImageConstPtr& msg, std::string* why);
+
 // False (with *why) if the message is malformed: non-finite coordinates, zero track length, bad gate.
 bool featuresFromMsg(const ImageFeatures& msg, FeatureFrame* frame, std::string* why);
 

@@ -47,7 +47,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   // With mutex_ held.
   void imageLocked(const sensor_msgs::ImageConstPtr& msg);
   void drainImuLocked();
-  void handleImuLocked(const ImuSample& s);
+  void handleImuLocked(const ImuStreamCheck::Result& r);
   void processReadyLocked();
   void processLocked(const PendingImage& p);
   void restartLocked(const std::string& why);
@@ -61,9 +61,12 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   std::atomic<bool> running_{false};
 
   ImuStreamCheck imu_check_;
-  TimeGuard image_time_;
+  std::vector<ImuStreamCheck::Result> checked_;
+  TimeGuard<PendingImage> image_time_;
+  std::vector<TimeGuard<PendingImage>::Released> released_;
   std::deque<PendingImage> pending_;
-  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0;
+  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, restarts_ = 0, frontend_errors_ = 0;
+  std::size_t imu_inbox_overflow_ = 0, images_processed_ = 0;
 
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Subscriber image_sub_;

@@ -45,9 +45,11 @@ class MsckfNodelet : public nodelet::Nodelet {
 
   // Everything below runs with mutex_ held.
   void featuresLocked(const ImageFeaturesConstPtr& msg);
+  void processFeaturesLocked(const ImageFeaturesConstPtr& msg, double t_s);
   void drainImuLocked();
-  void handleImuLocked(const ImuSample& s);
+  void handleImuLocked(const ImuStreamCheck::Result& r);
   void resetLocked(const std::string& why);
+  void noteDivergenceLocked(const EstimatorOutput& out);
   void drainOutputsLocked();
   void publishOutputLocked(const EstimatorOutput& out);
   void publishImuRateOdomLocked();
@@ -61,14 +63,19 @@ class MsckfNodelet : public nodelet::Nodelet {
   std::atomic<bool> running_{false};  // false when the configuration was invalid: the nodelet stays inert
 
   ImuStreamCheck imu_check_;
-  TimeGuard frame_time_;
+  std::vector<ImuStreamCheck::Result> checked_;
+  TimeGuard<ImageFeaturesConstPtr> frame_time_;
+  std::vector<TimeGuard<ImageFeaturesConstPtr>::Released> released_frames_;
   Vec3 last_gyro_ = Vec3::Zero();
   double gyro_var_ = 0.0;  // variance of one gyro reading [rad^2/s^2]
   nav_msgs::Path path_;
 
   // Counters for diagnostics and logs.
   std::size_t imu_count_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, imu_inbox_overflow_ = 0;
+  std::string divergence_message_;  // the newest divergence, shown on /diagnostics (see noteDivergenceLocked)
+  ros::WallTime divergence_wall_;
+  static constexpr double kDivergenceReportS = 5.0;
   EstimatorOutput last_output_;
   bool have_output_ = false;
   std::string last_warning_;

@@ -24,10 +24,14 @@ class SequenceReader {
   // Every IMU sample, in file order (the caller checks order and finiteness).
   virtual const std::vector<ImuSample>& imu() const = 0;
   virtual std::size_t numImages() const = 0;
-  // Next image as 8-bit gray; false at the end. A frame that cannot be decoded returns true with
-  // an empty image and *warning set (the caller logs and skips it).
+  // Next image as 8-bit gray, in stamp order; false at the end.
+  // An image that cannot be decoded returns true with an empty image and *warning. An input that
+  // cannot be read on (a corrupt bag record) returns false early, with error() saying where.
   virtual bool next(double* t_s, cv::Mat* gray, std::string* warning) = 0;
   virtual std::string describe() const = 0;
+  // Why reading stopped before the end of the input (empty when it was read to the end): file and
+  // position. The IMU and images before that point are still delivered.
+  virtual std::string error() const { return ""; }
 };
 
 // Opens a bag file or an ASL folder (a directory containing mav0/). False with *error on failure.

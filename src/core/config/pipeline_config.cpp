@@ -213,6 +213,8 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
                             &e->propagator.model);
   r->required("estimator/imu_warn_dt_s", &e->propagator.warn_dt_s);
   r->required("estimator/imu_max_dt_s", &e->propagator.max_dt_s);
+  r->required("estimator/imu_gap_gyro_std_rad_s", &e->propagator.gap_gyro_std_rad_s);
+  r->required("estimator/imu_gap_accel_std_m_s2", &e->propagator.gap_accel_std_m_s2);
   readSize(r, "estimator/imu_buffer_capacity", &e->imu_buffer_capacity);
   r->required("estimator/max_abs_gyro_rad_s", &e->max_abs_gyro_rad_s);
   r->required("estimator/max_abs_accel_m_s2", &e->max_abs_accel_m_s2);

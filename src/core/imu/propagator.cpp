@@ -120,6 +120,8 @@ std::string PropagatorOptions::validate() const {
   if (!noise_error.empty()) return noise_error;
   if (!(warn_dt_s > 0.0)) return "imu_warn_dt_s must be > 0";
   if (!(max_dt_s >= warn_dt_s)) return "imu_max_dt_s must be >= imu_warn_dt_s";
+  if (!(gap_gyro_std_rad_s >= 0.0 && gap_gyro_std_rad_s < 10.0)) return "imu_gap_gyro_std_rad_s must be in [0, 10) rad/s";
+  if (!(gap_accel_std_m_s2 >= 0.0 && gap_accel_std_m_s2 < 100.0)) return "imu_gap_accel_std_m_s2 must be in [0, 100) m/s^2";
   return "";
 }
 
@@ -181,7 +183,7 @@ StepStatus ImuPropagator::propagate(const ImuSample& s0, const ImuSample& s1, Im
         paperEq69Blocks(phi, R_w_bk, before, *state, g, dt, Phi);
       }
     }
-    if (Q != nullptr) *Q = processNoise(*Phi, dt);
+    if (Q != nullptr) *Q = dt > options_.warn_dt_s ? bridgedProcessNoise(*Phi, dt) : processNoise(*Phi, dt);
   }
   return dt > options_.warn_dt_s ? StepStatus::kBridgedLongStep : StepStatus::kOk;
 }
@@ -190,6 +192,15 @@ Mat15 ImuPropagator::processNoise(const Mat15& Phi, double dt) const {
   // eq. 72 with G q G^T = diag(noise_diag_) (the -R blocks of G cancel in R q R^T).
   Mat15 Q;
   Q.noalias() = Phi * noise_diag_.asDiagonal() * Phi.transpose() * dt;
+  return 0.5 * (Q + Q.transpose());
+}
+
+Mat15 ImuPropagator::bridgedProcessNoise(const Mat15& Phi, double dt) const {
+  Vec15 diag = noise_diag_;
+  diag.segment<3>(kErrTheta).array() += options_.gap_gyro_std_rad_s * options_.gap_gyro_std_rad_s * dt;
+  diag.segment<3>(kErrVel).array() += options_.gap_accel_std_m_s2 * options_.gap_accel_std_m_s2 * dt;
+  Mat15 Q;
+  Q.noalias() = Phi * diag.asDiagonal() * Phi.transpose() * dt;
   return 0.5 * (Q + Q.transpose());
 }
 

@@ -31,10 +31,17 @@ struct PropagatorOptions {
   Vec3 gravity_in_w = Vec3(0.0, 0.0, -9.81);   // m/s^2, world z up
   ImuNoise noise;
   TransitionModel model = TransitionModel::kClosedForm;
-  // A step longer than this is bridged with a warning (a dropped sample or two).
+  // A step longer than this is bridged with a warning (dropped samples).
   double warn_dt_s = 0.02;
   // A step longer than this is an IMU gap: refused, the state is left untouched.
   double max_dt_s = 0.5;
+  // Across a bridged step the motion between its two samples was not measured: the true rate and
+  // specific force may stray from the straight line between them by about this much (1 sigma), so
+  // the step's process noise grows by it (white noise of density^2 = sigma^2 dt over the step, i.e.
+  // an unknown offset of sigma held for dt). Without it a 0.3 s gap left the filter overconfident
+  // and the ATE 6x worse.
+  double gap_gyro_std_rad_s = 0.1;
+  double gap_accel_std_m_s2 = 1.0;
 
   std::string validate() const;  // empty when valid, else names the parameter
 };
@@ -62,6 +69,8 @@ class ImuPropagator {
 
   // The discrete process noise of eq. 72 for a given Phi and dt.
   Mat15 processNoise(const Mat15& Phi, double dt) const;
+  // The same for a bridged step (dt > warn_dt_s): eq. 72 plus the unmeasured motion of the gap.
+  Mat15 bridgedProcessNoise(const Mat15& Phi, double dt) const;
 
   const PropagatorOptions& options() const { return options_; }
 

@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# Soak test (not in CI): a bag played in a loop at 5x through euroc.launch (both nodelets in one
+# manager) for 20 minutes. Prints the manager's resident memory every minute, its slope after a
+# warm-up (target: flat, within 5 % over the run), and from /diagnostics the IMU samples and frames
+# dropped (target 0), the divergences (target 0) and the resets (one per loop is expected: each loop
+# is a time jump back, which the nodelets answer with a reset).
+# Usage: scripts/soak.sh [--minutes M] [--rate R] [--bag BAG] [--warmup-minutes W]
+#   default bag: the simulated rostest sequence (build/test_data, rendered if missing).
+set -uo pipefail
+source "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/common.sh"
+
+minutes=20; rate=5; bag=""; warmup=3
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --minutes) minutes="$2"; shift 2 ;;
+    --rate) rate="$2"; shift 2 ;;
+    --bag) bag="$2"; shift 2 ;;
+    --warmup-minutes) warmup="$2"; shift 2 ;;
+    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
+    *) log "soak: unknown option $1"; exit 2 ;;
+  esac
+done
+[ -f "$MONO_MSCKF_WS/devel/setup.bash" ] || { log "soak: not built; run scripts/setup.sh first"; exit 2; }
+source_ros_ws
+if [ -z "$bag" ]; then
+  seq=$(cd "$MONO_MSCKF_ROOT/test/ros" && /usr/bin/python3 -c \
+        'import rostest_support as rs; print(rs.ensure_sim_sequence(lambda m: None))') || exit 1
+  bag="$seq/data.bag"
+fi
+[ -f "$bag" ] || { log "soak: no bag $bag"; exit 2; }
+
+out="$MONO_MSCKF_BUILD/soak"
+mkdir -p "$out"
+export ROS_MASTER_URI="http://localhost:${SOAK_ROS_PORT:-11411}"
+export ROS_LOG_DIR="$out/ros_log"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null; done
+  sleep 3
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+}
+trap cleanup EXIT
+
+roscore -p "${SOAK_ROS_PORT:-11411}" > "$out/roscore.log" 2>&1 & pids+=($!)
+sleep 4
+roslaunch mono_msckf euroc.launch output:=log > "$out/launch.log" 2>&1 & pids+=($!)
+sleep 6
+manager=$(pgrep -f "__name:=mono_msckf_manager" | head -1)
+[ -n "$manager" ] || { log "soak: the nodelet manager did not start (see $out/launch.log)"; exit 1; }
+/usr/bin/python3 "$MONO_MSCKF_ROOT/scripts/soak_diagnostics.py" > "$out/diagnostics.txt" 2>&1 & pids+=($!)
+rosbag play --loop --quiet --queue=1000 -r "$rate" "$bag" > "$out/play.log" 2>&1 & pids+=($!)
+
+log "soak: $minutes min of $bag looped at ${rate}x; manager pid $manager"
+rss_file="$out/rss.csv"
+echo "minute,rss_kb" > "$rss_file"
+for ((m = 0; m <= minutes; m++)); do
+  rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$manager/status" 2>/dev/null)
+  [ -n "$rss" ] || { log "soak: the nodelet manager is gone at minute $m"; exit 1; }
+  echo "$m,$rss" >> "$rss_file"
+  printf 'minute %3d  RSS %8.1f MB\n' "$m" "$(echo "$rss / 1024" | bc -l)"
+  [ "$m" -lt "$minutes" ] && sleep 60
+done
+
+/usr/bin/python3 - "$rss_file" "$warmup" "$out/diagnostics.txt" <<'PY'
+import csv, sys
+rows = [(int(r["minute"]), float(r["rss_kb"]) / 1024.0) for r in csv.DictReader(open(sys.argv[1]))]
+warm = [r for r in rows if r[0] >= int(sys.argv[2])]
+n = len(warm)
+mx = sum(m for m, _ in warm) / n
+my = sum(v for _, v in warm) / n
+den = sum((m - mx) ** 2 for m, _ in warm) or 1.0
+slope = sum((m - mx) * (v - my) for m, v in warm) / den
+span = warm[-1][0] - warm[0][0]
+growth = 100.0 * slope * span / my if my else 0.0
+print("RSS after warm-up: %.1f -> %.1f MB; slope %.3f MB/min = %.1f %% over %d min (target within 5 %%)"
+      % (warm[0][1], warm[-1][1], slope, growth, span))
+last = {}
+for line in open(sys.argv[3]):
+    if line.startswith("DIAG "):
+        last = dict(kv.split("=", 1) for kv in line[5:].strip().split("\t") if "=" in kv)
+keys = ["imu samples", "imu dropped", "imu inbox overflow", "frames in", "frames dropped", "frames missing upstream",
+        "resets", "divergences", "imu timeline restarts"]
+print("diagnostics at the end: " + ", ".join("%s %s" % (k, last.get(k, "?")) for k in keys))
+PY
