@@ -114,7 +114,11 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
   p.image = grayFromImageMsg(msg, &why);
   if (!p.image) {
     ++images_dropped_;
-    NODELET_ERROR_THROTTLE(2.0, "image at %.6f %s: dropped", p.t_s, why.c_str());
+    // One throttle per kind of fault: a burst of one kind must not hide another.
+    if (why.rfind("is malformed", 0) == 0)
+      NODELET_ERROR_THROTTLE(2.0, "image at %.6f %s: dropped", p.t_s, why.c_str());
+    else
+      NODELET_ERROR_THROTTLE(2.0, "image at %.6f %s: dropped", p.t_s, why.c_str());
     return;
   }
   if (p.image->image.cols != config_.camera.width_px || p.image->image.rows != config_.camera.height_px) {

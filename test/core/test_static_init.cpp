@@ -237,3 +237,31 @@ TEST(StaticInit, ImuStartingLateInitializesOnceTheWindowIsCovered) {
   EXPECT_GE(t_init, 1.0 + 0.05 * (eo.still_min_frames - 1) - 0.2);
   EXPECT_LT((out.state.bg_rad_s - Vec3(0.001, -0.002, 0.003)).norm(), 1e-9);
 }
+
+// After a reset in a still scene the first frame can come a little before the first IMU sample
+// (here 2 ms: a negative camera time shift). The initializer must not wait for the scene to move:
+// it uses the part the IMU covers as soon as that spans still_min_frames frames.
+TEST(StaticInit, FirstFrameJustBeforeTheImuDoesNotBlockInitialization) {
+  std::mt19937 rng(5);
+  EstimatorOptions eo;
+  Estimator est(eo);
+  std::string w;
+  EstimatorOutput out;
+  int frames = 0, frames_at_init = -1;
+  for (int k = 0; k < 200 * 6 && frames_at_init < 0; ++k) {
+    const double t = 100.0 + k * 0.005;
+    ImuSample s;
+    s.t_s = t + 0.002;
+    s.accel_m_s2 = Vec3(0.1, 0.2, 9.8);
+    est.addImu(s, &w);
+    if (k % 10 == 0) {
+      est.addFeatures(stillFrame(t, 60, 0.1, rng), &out, &w);
+      ++frames;
+      if (est.initialized()) frames_at_init = frames;
+    }
+  }
+  std::printf("[static init] first frame 2 ms before the IMU: initialized at frame %d (still_min_frames %d)\n",
+              frames_at_init, eo.still_min_frames);
+  ASSERT_GT(frames_at_init, 0) << "never initialized";
+  EXPECT_LE(frames_at_init, eo.still_min_frames + 2);
+}

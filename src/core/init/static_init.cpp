@@ -70,7 +70,14 @@ StillStatus StaticInitializer::addFrame(const FeatureFrame& f) {
 bool StaticInitializer::initialize(const ImuBuffer& imu, double t_end_s, StaticInitResult* out,
                                    std::string* why) const {
   std::vector<ImuSample> s;
-  const double t_begin = std::max(start_t_, t_end_s - opt_.still_max_window_s);
+  double t_begin = std::max(start_t_, t_end_s - opt_.still_max_window_s);
+  // After a reset the first still frames can precede the first IMU sample (a negative camera time
+  // shift, IMU arriving late): use the part the IMU covers once it spans still_min_frames frames,
+  // instead of waiting for the scene to move and the still interval to start again.
+  if (!imu.empty() && imu.front().t_s > t_begin && imu.front().t_s < t_end_s && counter_ > 1) {
+    const double frame_period = (t_end_s - start_t_) / (counter_ - 1);
+    if (t_end_s - imu.front().t_s >= (opt_.still_min_frames - 1) * frame_period) t_begin = imu.front().t_s;
+  }
   if (!imu.between(t_begin, t_end_s, &s)) {
     if (why) *why = "IMU does not cover the still interval";
     return false;
