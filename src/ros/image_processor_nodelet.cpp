@@ -135,10 +135,9 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
       case V::kJumpBack:
       case V::kJumpAhead:
         // The IMU stream usually shows the same jump first and has restarted the front-end already.
-        if (imu_check_.hasStamp() && std::abs(imu_check_.lastStamp() - r.t_s) > 2.0 * ros_.time_jump_reset_s)
-          restartLocked("image " + r.message);
-        else
-          NODELET_WARN("image %s", r.message.c_str());
+        if (imu_check_.restarts() == imu_restarts_seen_) restartLocked("image " + r.message);
+        else NODELET_WARN("image %s", r.message.c_str());
+        imu_restarts_seen_ = imu_check_.restarts();
         break;
       case V::kNotIncreasing:
       case V::kNonFinite:

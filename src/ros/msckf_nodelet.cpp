@@ -140,11 +140,11 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
     switch (r.verdict) {
       case V::kJumpBack:
       case V::kJumpAhead:
-        // The IMU stream usually shows the same jump first and has reset the filter already.
-        if (imu_check_.hasStamp() && std::abs(imu_check_.lastStamp() - r.t_s) > 2.0 * ros_.time_jump_reset_s)
-          resetLocked("features " + r.message);
-        else
-          NODELET_WARN("features %s", r.message.c_str());
+        // The IMU stream usually shows the same jump first and has reset the filter already (the
+        // features lag behind it by the front-end's latency, seconds of data at 5x play).
+        if (imu_check_.restarts() == imu_restarts_seen_) resetLocked("features " + r.message);
+        else NODELET_WARN("features %s", r.message.c_str());
+        imu_restarts_seen_ = imu_check_.restarts();
         break;
       case V::kNotIncreasing:
       case V::kNonFinite:

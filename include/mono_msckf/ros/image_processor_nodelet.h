@@ -64,6 +64,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   std::vector<ImuStreamCheck::Result> checked_;
   TimeGuard<PendingImage> image_time_;
   std::vector<TimeGuard<PendingImage>::Released> released_;
+  std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the image stream
   std::deque<PendingImage> pending_;
   std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, restarts_ = 0, frontend_errors_ = 0;
   std::size_t imu_inbox_overflow_ = 0, images_processed_ = 0;

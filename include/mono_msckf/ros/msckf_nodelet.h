@@ -66,6 +66,7 @@ class MsckfNodelet : public nodelet::Nodelet {
   std::vector<ImuStreamCheck::Result> checked_;
   TimeGuard<ImageFeaturesConstPtr> frame_time_;
   std::vector<TimeGuard<ImageFeaturesConstPtr>::Released> released_frames_;
+  std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the feature stream
   Vec3 last_gyro_ = Vec3::Zero();
   double gyro_var_ = 0.0;  // variance of one gyro reading [rad^2/s^2]
   nav_msgs::Path path_;
