@@ -77,20 +77,28 @@ enable_testing()
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 file(GLOB_RECURSE TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/support/*.cpp)
+list(FILTER TEST_SUPPORT_SOURCES EXCLUDE REGEX "/gtest_main\\.cpp$")
 add_library(mono_msckf_test_support STATIC ${TEST_SUPPORT_SOURCES} ${PROJECT_SOURCE_DIR}/test/support/empty.cpp)
 target_include_directories(mono_msckf_test_support PUBLIC ${PROJECT_SOURCE_DIR}/test)
 target_link_libraries(mono_msckf_test_support PUBLIC mono_msckf_core)
 target_compile_definitions(mono_msckf_test_support PUBLIC
   MONO_MSCKF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MONO_MSCKF_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(mono_msckf_test_support PUBLIC GTest::GTest)
+# main() of the core tests: prints a marker when tests were skipped and none failed (see the file).
+add_library(mono_msckf_gtest_main STATIC ${PROJECT_SOURCE_DIR}/test/support/gtest_main.cpp)
+target_link_libraries(mono_msckf_gtest_main PUBLIC GTest::GTest)
 
 file(GLOB CORE_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/core/test_*.cpp)
 foreach(test_src ${CORE_TESTS})
   get_filename_component(test_name ${test_src} NAME_WE)
   add_executable(${test_name} ${test_src})
-  target_link_libraries(${test_name} mono_msckf_test_support GTest::GTest GTest::Main Threads::Threads)
+  target_link_libraries(${test_name} mono_msckf_test_support mono_msckf_gtest_main GTest::GTest Threads::Threads)
   set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   add_test(NAME ${test_name} COMMAND ${test_name})
+  # A binary whose tests skipped (shared data missing outside CI) and none failed counts as skipped.
+  # Not gtest's "[  SKIPPED ]": ctest lets a skip expression override a failing exit code.
+  set_tests_properties(${test_name} PROPERTIES SKIP_REGULAR_EXPRESSION "MONO_MSCKF_SKIPPED_NO_FAILURE")
 endforeach()
 
 file(GLOB BENCHES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.cpp)

@@ -8,6 +8,7 @@
 
 #include "support/frontend_test_data.h"
 #include "mono_msckf/core/camera/camera_model.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -41,6 +42,7 @@ double roundTripMaxError(const CameraModel& cam, int step, int* failures) {
 }  // namespace
 
 TEST(CameraModel, RadtanRoundTripOverEurocImageWithin1e6Px) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const CameraModel cam = eurocCamera();
   ASSERT_EQ(cam.validate(), "");
   int failures = 0;
@@ -61,6 +63,7 @@ TEST(CameraModel, EquidistantRoundTripWithin1e6Px) {
 }
 
 TEST(CameraModel, ProjectionMatchesOpenCv) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   // Forward model identical to cv::projectPoints / cv::fisheye::projectPoints.
   for (const CameraModel& cam : {eurocCamera(), fisheyeCamera()}) {
     std::vector<cv::Point3d> pts;
@@ -84,6 +87,7 @@ TEST(CameraModel, ProjectionMatchesOpenCv) {
 }
 
 TEST(CameraModel, UndistortMatchesOpenCvUndistortPoints) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const CameraModel cam = eurocCamera();
   std::vector<cv::Point2d> px;
   for (int v = 0; v < cam.height(); v += 8)
@@ -120,6 +124,7 @@ TEST(CameraModel, UndistortMatchesOpenCvUndistortPoints) {
 }
 
 TEST(CameraModel, ProjectionJacobianMatchesNumeric) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   for (const CameraModel& cam : {eurocCamera(), fisheyeCamera()}) {
     double max_rel = 0.0;
     for (const Vec3& p : {Vec3(0.3, -0.2, 2.0), Vec3(-0.9, 0.5, 1.5), Vec3(0.01, 0.02, 0.7), Vec3(0, 0, 3)}) {
@@ -144,6 +149,7 @@ TEST(CameraModel, ProjectionJacobianMatchesNumeric) {
 }
 
 TEST(CameraModel, RejectsPointsBehindAndBadParameters) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const CameraModel cam = eurocCamera();
   Eigen::Vector2d px;
   EXPECT_FALSE(cam.project(Vec3(0, 0, -1), &px));

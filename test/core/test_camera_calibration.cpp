@@ -8,6 +8,7 @@
 #include "support/frontend_test_data.h"
 #include "mono_msckf/core/camera/calibration.h"
 #include "mono_msckf/core/camera/yaml_subset.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -50,6 +51,7 @@ std::string kalibrCamchainFromTbs() {
 }  // namespace
 
 TEST(Calibration, LoadsRealEurocSensorYaml) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   CameraCalibration c;
   std::string err;
   ASSERT_TRUE(loadEurocCameraYaml(test::eurocMavDir() + "/cam0/sensor.yaml", &c, &err)) << err;
@@ -72,6 +74,7 @@ TEST(Calibration, LoadsRealEurocSensorYaml) {
 }
 
 TEST(Calibration, KalibrCamchainGivesTheSameExtrinsicsAsEuroc) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   CameraCalibration euroc, kalibr;
   std::string err;
   ASSERT_TRUE(loadEurocCameraYaml(test::eurocMavDir() + "/cam0/sensor.yaml", &euroc, &err)) << err;
@@ -136,6 +139,7 @@ TEST(Calibration, ErrorsNameTheProblem) {
 }
 
 TEST(Calibration, LoadsImuNoiseFromEurocAndKalibr) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   ImuNoise n;
   double rate = 0.0;
   std::string err;

@@ -9,12 +9,13 @@
 
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/config/yaml_param_source.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
 namespace {
 const std::string kConfig = std::string(MONO_MSCKF_SOURCE_DIR) + "/config/euroc.yaml";
-const std::string kAsl = std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s";
+std::string aslDir() { return test::sharedDataDir() + "/euroc/V1_01_easy_first5s"; }
 
 std::string readFile(const std::string& path) {
   std::ifstream f(path);
@@ -138,11 +139,12 @@ TEST(ParamReader, ReportsEveryBadKeyByName) {
 }
 
 TEST(PipelineConfig, EurocYamlLoadsAndMatchesTheEurocSensorFiles) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   PipelineConfig cfg;
   std::string err;
   ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
   CameraCalibration euroc;
-  ASSERT_TRUE(loadEurocCameraYaml(kAsl + "/mav0/cam0/sensor.yaml", &euroc, &err)) << err;
+  ASSERT_TRUE(loadEurocCameraYaml(aslDir() + "/mav0/cam0/sensor.yaml", &euroc, &err)) << err;
   EXPECT_EQ((cfg.camera.intrinsics - euroc.intrinsics).norm(), 0.0);
   EXPECT_EQ((cfg.camera.distortion - euroc.distortion).norm(), 0.0);
   EXPECT_EQ(cfg.camera.width_px, 752);
@@ -240,13 +242,14 @@ TEST(PipelineConfig, InvalidValuesAreNamed) {
 }
 
 TEST(PipelineConfig, AslFolderCalibrationOverridesTheConfig) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   PipelineConfig cfg;
   std::string err, applied;
   ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
   // Make the config's camera deliberately different: the ASL folder's values must win.
   cfg.camera.intrinsics[0] = 400.0;
   cfg.estimator.propagator.noise.gyro_noise_density = 1.0;
-  ASSERT_TRUE(applyAslCalibration(kAsl, &cfg, &applied, &err)) << err;
+  ASSERT_TRUE(applyAslCalibration(aslDir(), &cfg, &applied, &err)) << err;
   std::printf("%s", applied.c_str());
   EXPECT_NE(applied.find("cam0/sensor.yaml"), std::string::npos);
   EXPECT_NE(applied.find("imu0/sensor.yaml"), std::string::npos);

@@ -11,6 +11,7 @@
 
 #include "mono_msckf/core/frontend/frontend.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -29,6 +30,7 @@ void feedImuUntil(Frontend* fe, const std::vector<ImuSample>& imu, std::size_t* 
 }  // namespace
 
 TEST(Frontend, TracksTheRealEurocSequence) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   Fixture f;
   const test::EurocFrames frames = test::loadEurocFrames();
   ASSERT_GE(frames.images.size(), 90u);
@@ -161,6 +163,7 @@ SpinResult runSpin(bool use_gyro, double deg_per_frame, int nframes) {
 }  // namespace
 
 TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   for (double deg : {2.0, 5.0}) {
     const SpinResult g = runSpin(true, deg, 8);
     const SpinResult n = runSpin(false, deg, 8);
@@ -181,6 +184,7 @@ TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
 }
 
 TEST(Frontend, BadInputWarnsAndNeverCrashes) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   Fixture f;
   const test::EurocFrames frames = test::loadEurocFrames(3);
   ASSERT_EQ(frames.images.size(), 3u);
@@ -282,6 +286,7 @@ TEST(Frontend, OptionsValidateNamesTheParameter) {
 }
 
 TEST(Frontend, EqualizationOptionsTrackADarkSequence) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   // A dark (x0.25) copy of the real frames: CLAHE and histogram equalization both keep tracking.
   Fixture f;
   const test::EurocFrames frames = test::loadEurocFrames(10);

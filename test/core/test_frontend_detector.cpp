@@ -6,10 +6,12 @@
 
 #include "mono_msckf/core/frontend/detector.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
 TEST(GridDetector, SpreadsOverTheGridOnRealFrames) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames();
   ASSERT_GE(frames.images.size(), 90u);
   for (int max_features : {150, 300}) {
@@ -46,6 +48,7 @@ TEST(GridDetector, SpreadsOverTheGridOnRealFrames) {
 }
 
 TEST(GridDetector, OnlyRefillsShortCellsAwayFromLiveTracks) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames(1);
   ASSERT_EQ(frames.images.size(), 1u);
   DetectorOptions opt;

@@ -10,6 +10,7 @@
 #include "mono_msckf/core/frontend/detector.h"
 #include "mono_msckf/core/frontend/tracker.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -69,6 +70,7 @@ TrackStats trackWarp(const cv::Mat& base, const CameraModel& cam, const Mat3& R_
 }  // namespace
 
 TEST(KltTracker, SubPixelAccuracyOnRotationWarpsOfARealFrame) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames(1);
   ASSERT_EQ(frames.images.size(), 1u);
   const CameraModel cam = test::eurocCalibration().cameraModel();
@@ -107,6 +109,7 @@ TEST(KltTracker, SubPixelAccuracyOnRotationWarpsOfARealFrame) {
 }
 
 TEST(KltTracker, GyroSeedTracksAFiveDegreeRotationThatUnseededLoses) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames(1);
   ASSERT_EQ(frames.images.size(), 1u);
   const CameraModel cam = test::eurocCalibration().cameraModel();

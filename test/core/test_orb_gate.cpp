@@ -11,6 +11,7 @@
 #include "mono_msckf/core/frontend/orb_gate.h"
 #include "support/frontend_orb_pairs.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -51,6 +52,7 @@ TEST(OrbGate, ClassifiesLikeThePaper) {
 }
 
 TEST(OrbExtractor, DeterministicPatternAndSameDescriptorForSamePatch) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   OrbExtractor a, b;
   ASSERT_EQ(a.pattern().size(), 256u);
   EXPECT_EQ(a.pattern(), b.pattern());
@@ -139,10 +141,17 @@ void runGateExperiment(bool steer) {
 
 }  // namespace
 
-TEST(OrbGate, KeepsTruePairsAndRejectsWrongOnes) { runGateExperiment(false); }
-TEST(OrbGate, SteeredDescriptorForComparison) { runGateExperiment(true); }
+TEST(OrbGate, KeepsTruePairsAndRejectsWrongOnes) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  runGateExperiment(false);
+}
+TEST(OrbGate, SteeredDescriptorForComparison) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  runGateExperiment(true);
+}
 
 TEST(OrbGate, GyroSteeringKeepsPairsUnderRoll) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   // True pairs under a camera roll (about the optical axis, slightly tilted): the descriptor of the
   // warped frame upright (kNone), turned by its own centroid angle (kIntensityCentroid, both frames),
   // or turned by the gyro roll (kGyro).

@@ -9,10 +9,12 @@
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/frontend/frontend.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
 TEST(PipelineStaticInit, RealEurocFramesAndImu) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames();
   ASSERT_GT(frames.t_s.size(), 60u) << "real EuRoC frames missing under " << test::eurocMavDir();
   const std::vector<ImuSample> imu = test::loadEurocImu(frames.t_s.front() - 0.5, frames.t_s.back() + 0.1);

@@ -11,6 +11,7 @@
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/init/static_init.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -90,7 +91,8 @@ TEST(StaticInit, SimulatedKnownAttitude) {
 }
 
 TEST(StaticInit, RealEurocStartWithRotorVibration) {
-  const std::string path = std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s/mav0/imu0/data.csv";
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  const std::string path = test::sharedDataDir() + "/euroc/V1_01_easy_first5s/mav0/imu0/data.csv";
   std::ifstream in(path);
   ASSERT_TRUE(in.good()) << path;
   std::vector<ImuSample> imu;

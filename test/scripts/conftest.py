@@ -50,10 +50,23 @@ distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
     return path
 
 
+def running_in_ci():
+    """True when the environment variable CI is "true" (as CI services set it)."""
+    return os.environ.get("CI") == "true"
+
+
+def skip_or_fail(reason):
+    """Skips the test outside CI; under CI=true a missing prerequisite (shared data, the compiled
+    render kernel, Debian's python3-rosbag) is a failure, so a CI run cannot pass by skipping."""
+    if running_in_ci():
+        pytest.fail(f"{reason} (CI=true: a missing prerequisite is a failure, not a skip)", pytrace=False)
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def shared_data():
     if not os.path.isdir(SHARED):
-        pytest.skip(f"shared data folder {SHARED} not found")
+        skip_or_fail(f"shared data folder {SHARED} not found")
     return SHARED
 
 

@@ -12,7 +12,7 @@ import pytest
 from rosbags.rosbag1 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from conftest import run_tool
+from conftest import run_tool, skip_or_fail
 
 TS = get_typestore(Stores.ROS1_NOETIC)
 
@@ -81,7 +81,7 @@ def test_bag_matches_asl_folder(sim_seq):
 def test_debian_rosbag_reads_the_bag(sim_seq):
     py = "/usr/bin/python3"
     if not os.path.exists(py) or subprocess.run([py, "-c", "import rosbag"], capture_output=True).returncode:
-        pytest.skip("Debian python3-rosbag not installed")
+        skip_or_fail("Debian python3-rosbag not installed")
     code = ("import rosbag, sys, json\n"
             "b = rosbag.Bag(sys.argv[1])\n"
             "info = b.get_type_and_topic_info()\n"

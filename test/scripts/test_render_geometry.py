@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+from conftest import skip_or_fail
 from mono_msckf_tools.camera import CameraModel
 from mono_msckf_tools.render import FastRenderer, Renderer
 from mono_msckf_tools.rotations import quat_exp, quat_to_rot
@@ -74,7 +75,7 @@ def test_checkerboard_corners_match_projection(renderer_cls, pose):
     sc, atlas = make_scene()
     r = renderer_cls(cam, sc, atlas, image_noise=0.0, vignette=0.0)
     if renderer_cls is FastRenderer and not r.uses_kernel:
-        pytest.skip("C++ kernel could not be built")
+        skip_or_fail("C++ kernel could not be built")
     R_wc, p_wc = camera_pose(*pose)
     img = r.render(R_wc, p_wc)
     pattern = (COLS - 1, ROWS - 1)

@@ -9,10 +9,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "support/shared_data.h"
+
 namespace mono_msckf {
 namespace test {
 
-std::string eurocMavDir() { return std::string(MONO_MSCKF_SHARED_DATA_DIR) + "/euroc/V1_01_easy_first5s/mav0"; }
+std::string eurocMavDir() { return sharedDataDir() + "/euroc/V1_01_easy_first5s/mav0"; }
 
 EurocFrames loadEurocFrames(int max_frames) {
   EurocFrames f;
