@@ -87,36 +87,47 @@ TEST(OrbExtractor, DeterministicPatternAndSameDescriptorForSamePatch) {
 
 namespace {
 
-void runGateExperiment(bool steer) {
-  std::printf("---- orientation: %s\n", steer ? "intensity centroid (steered)" : "none (default)");
-  const test::OrbPairSets s = test::collectOrbPairs(20, 12, 2024, steer);
-  ASSERT_GT(s.warp_true.size(), 1000u);
-  ASSERT_GT(s.klt_true.size(), 1000u);
+// The gate experiment on one descriptor orientation: measured statistics and the shares the default
+// gate keeps / rejects. Computed once per orientation (the steered test compares with the upright).
+struct GateExperiment {
+  test::OrbPairSets pairs;
+  test::DistanceStats st_warp, st_klt, st_true, st_rev, st_shift;
+  double keep_true = 0.0, keep_warp = 0.0, keep_klt = 0.0, rej_rev = 0.0, rej_shift = 0.0;
+};
+
+GateExperiment measureGate(bool steer) {
+  GateExperiment e;
+  const test::OrbPairSets& s = e.pairs = test::collectOrbPairs(20, 12, 2024, steer);
   std::vector<int> all_true = s.warp_true;
   all_true.insert(all_true.end(), s.klt_true.begin(), s.klt_true.end());
-  const test::DistanceStats st_warp = test::distanceStats(s.warp_true), st_klt = test::distanceStats(s.klt_true),
-                            st_true = test::distanceStats(all_true), st_rev = test::distanceStats(s.reversed),
-                            st_shift = test::distanceStats(s.shifted);
-  printStats("matched: rotation warps", st_warp);
-  printStats("matched: KLT real frames", st_klt);
-  printStats("matched: all", st_true);
-  printStats("unmatched: reversed order", st_rev);
-  printStats("unmatched: 5-30 px shifts", st_shift);
-  std::printf("[paper]    matched peak 18.5, unmatched peak 124.7, unmatched std 21.8\n");
+  e.st_warp = test::distanceStats(s.warp_true);
+  e.st_klt = test::distanceStats(s.klt_true);
+  e.st_true = test::distanceStats(all_true);
+  e.st_rev = test::distanceStats(s.reversed);
+  e.st_shift = test::distanceStats(s.shifted);
+  const OrbGateOptions o;  // defaults
+  e.keep_true = keptShare(all_true, o);
+  e.keep_warp = keptShare(s.warp_true, o);
+  e.keep_klt = keptShare(s.klt_true, o);
+  e.rej_rev = 1.0 - keptShare(s.reversed, o);
+  e.rej_shift = 1.0 - keptShare(s.shifted, o);
 
-  OrbGateOptions o;  // defaults
-  const double keep_true = keptShare(all_true, o), keep_warp = keptShare(s.warp_true, o),
-               keep_klt = keptShare(s.klt_true, o);
-  const double rej_rev = 1.0 - keptShare(s.reversed, o), rej_shift = 1.0 - keptShare(s.shifted, o);
+  std::printf("---- orientation: %s\n", steer ? "intensity centroid (steered)" : "none (default)");
+  printStats("matched: rotation warps", e.st_warp);
+  printStats("matched: KLT real frames", e.st_klt);
+  printStats("matched: all", e.st_true);
+  printStats("unmatched: reversed order", e.st_rev);
+  printStats("unmatched: 5-30 px shifts", e.st_shift);
+  std::printf("[paper]    matched peak 18.5, unmatched peak 124.7, unmatched std 21.8\n");
   std::printf("[measured] gate (defaults): keeps %.1f%% of true pairs (warps %.1f%%, KLT %.1f%%), rejects %.1f%% "
               "of reversed and %.1f%% of shifted pairs\n",
-              100 * keep_true, 100 * keep_warp, 100 * keep_klt, 100 * rej_rev, 100 * rej_shift);
+              100 * e.keep_true, 100 * e.keep_warp, 100 * e.keep_klt, 100 * e.rej_rev, 100 * e.rej_shift);
   {
     OrbGateOptions m;
-    m.matched_peak = st_true.mode;
-    m.matched_sigma = st_true.stddev;
-    m.unmatched_peak = st_rev.mode;
-    m.unmatched_sigma = st_rev.stddev;
+    m.matched_peak = e.st_true.mode;
+    m.matched_sigma = e.st_true.stddev;
+    m.unmatched_peak = e.st_rev.mode;
+    m.unmatched_sigma = e.st_rev.stddev;
     std::printf("[measured] gate with the spreads measured here (%.1f +- %.1f, %.1f +- %.1f): keeps %.1f%% of true, "
                 "rejects %.1f%% reversed, %.1f%% shifted\n",
                 m.matched_peak, m.matched_sigma, m.unmatched_peak, m.unmatched_sigma, 100 * keptShare(all_true, m),
@@ -130,24 +141,56 @@ void runGateExperiment(bool steer) {
     std::printf("[measured]   shift %2.0f-%2.0f px: rejected %.1f%% (mean distance %.1f)\n", lo, lo + 5.0,
                 100.0 * (1.0 - keptShare(bin, o)), test::distanceStats(bin).mean);
   }
-  if (steer) return;  // printed for comparison; the defaults are for the upright descriptor
-  EXPECT_GE(keep_true, 0.95);
-  EXPECT_GE(rej_rev, 0.95);
-  EXPECT_GE(rej_shift, 0.95);
-  // The distributions are separated as in the paper's Figure 3.
-  EXPECT_LT(st_true.mode, 30.0);
-  EXPECT_GT(st_rev.mean, 100.0);
+  return e;
+}
+
+const GateExperiment& gateExperiment(bool steer) {
+  static const GateExperiment upright = measureGate(false);
+  if (!steer) return upright;
+  static const GateExperiment steered = measureGate(true);
+  return steered;
 }
 
 }  // namespace
 
+// Measured (upright, the default): keeps 99.5 % of true pairs, rejects 100 % reversed / 99.3 % shifted;
+// matched peak 3, reversed mean 130.
 TEST(OrbGate, KeepsTruePairsAndRejectsWrongOnes) {
   MONO_MSCKF_REQUIRE_EUROC_DATA();
-  runGateExperiment(false);
+  const GateExperiment& e = gateExperiment(false);
+  ASSERT_GT(e.pairs.warp_true.size(), 1000u);
+  ASSERT_GT(e.pairs.klt_true.size(), 1000u);
+  ASSERT_GT(e.pairs.reversed.size(), 1000u);
+  ASSERT_GT(e.pairs.shifted.size(), 1000u);
+  EXPECT_GE(e.keep_true, 0.98);
+  EXPECT_GE(e.keep_warp, 0.97);
+  EXPECT_GE(e.keep_klt, 0.98);
+  EXPECT_GE(e.rej_rev, 0.99);
+  EXPECT_GE(e.rej_shift, 0.98);
+  // The distributions are separated as in the paper's Figure 3.
+  EXPECT_LT(e.st_true.mode, 15.0);
+  EXPECT_LT(e.st_true.mean, 15.0);
+  EXPECT_GT(e.st_rev.mean, 110.0);
+  EXPECT_GT(e.st_shift.mean, 100.0);
 }
+
+// The paper's intensity-centroid orientation, kept as an option: without roll it costs true pairs
+// (measured: keeps 94.5 % against 99.5 % upright; warps 90.6 %) and moves the unmatched peak down
+// (reversed mean 103 against 130), while still rejecting the wrong pairs (100 % / 99.1 %).
 TEST(OrbGate, SteeredDescriptorForComparison) {
   MONO_MSCKF_REQUIRE_EUROC_DATA();
-  runGateExperiment(true);
+  const GateExperiment& up = gateExperiment(false);
+  const GateExperiment& e = gateExperiment(true);
+  ASSERT_GT(e.pairs.warp_true.size(), 1000u);
+  ASSERT_GT(e.pairs.klt_true.size(), 1000u);
+  ASSERT_GT(e.pairs.reversed.size(), 1000u);
+  EXPECT_GE(e.keep_true, 0.92);
+  EXPECT_GE(e.keep_warp, 0.87);
+  EXPECT_GE(e.rej_rev, 0.99);
+  EXPECT_GE(e.rej_shift, 0.97);
+  EXPECT_LT(e.keep_true, up.keep_true - 0.02);  // why upright (gyro-turned) is the default
+  EXPECT_GT(e.st_true.stddev, up.st_true.stddev);
+  EXPECT_LT(e.st_rev.mean, up.st_rev.mean - 10.0);
 }
 
 TEST(OrbGate, GyroSteeringKeepsPairsUnderRoll) {
