@@ -10,6 +10,7 @@
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/filter/health.h"
 #include "mono_msckf/core/filter/state.h"
+#include "mono_msckf/core/imu/imu_buffer.h"
 #include "support/feature_sim.h"
 #include "support/sim_runner.h"
 
@@ -101,29 +102,113 @@ TEST(EstimatorInput, FrameBeforeItsImuIsQueuedThenProcessed) {
   EXPECT_LT((fast.p_b_in_w - gt.p_b_in_w).norm(), 0.05);
 }
 
-TEST(EstimatorInput, BuffersStayBounded) {
-  EstimatorOptions o;
-  o.imu_buffer_capacity = 100;
-  o.max_pending_frames = 3;
+// Frames arriving ahead of their IMU fill the pending queue beyond max_pending_frames: the oldest are
+// dropped (with a warning each), and once the IMU arrives exactly the newest max_pending_frames are
+// processed, in order.
+TEST(EstimatorInput, PendingFrameQueueKeepsTheNewestUpToItsCap) {
+  FeatureSimOptions so;
+  so.duration_s = 3.0;
+  const SimData d = simulate(so);
+  EstimatorOptions o = defaultSimEstimatorOptions(so);
+  o.max_pending_frames = 4;
+  o.max_frame_imu_wait_s = 10.0;  // only the count cap applies here
   Estimator est(o);
   std::string w;
-  // Frames far ahead of the IMU: the pending queue must stay bounded.
-  for (int k = 0; k < 50; ++k) {
-    FeatureFrame f;
-    f.t_s = 100.0 + k * 0.05;
+  std::size_t i = 0;
+  while (d.imu[i].t_s <= d.frames[0].t_s) est.addImu(d.imu[i++], &w);
+  ASSERT_TRUE(est.initialize(truthAt(d, d.frames[0].t_s), defaultP0(), &w)) << w;
+  const std::size_t n_early = 12;  // frames 1..12 arrive before any of their IMU
+  ASSERT_GT(d.frames.size(), n_early + 10);
+  int drop_warnings = 0;
+  for (std::size_t f = 1; f <= n_early; ++f) {
     EstimatorOutput out;
-    est.addFeatures(f, &out, &w);
+    w.clear();
+    ASSERT_TRUE(est.addFeatures(d.frames[f], &out, &w)) << w;
+    EXPECT_FALSE(out.frame_processed) << f;
+    drop_warnings += w.find("waited too long for its IMU and was dropped") != std::string::npos;
   }
-  for (int k = 0; k < 1000; ++k) {
-    ImuSample s;
-    s.t_s = k * 0.005;
-    s.accel_m_s2 = Vec3(0, 0, 9.81);
-    est.addImu(s, &w);
-  }
+  EXPECT_EQ(drop_warnings, static_cast<int>(n_early - o.max_pending_frames));
+  EstimatorOutput none;
+  EXPECT_FALSE(est.popOutput(&none));  // nothing processed without IMU
+  while (d.imu[i].t_s < d.frames[n_early].t_s + 0.01) est.addImu(d.imu[i++], &w);
+  std::vector<double> processed_t;
   EstimatorOutput out;
-  int n = 0;
-  while (est.popOutput(&out)) ++n;
-  EXPECT_EQ(n, 0);  // no IMU reached the frames: nothing processed, nothing leaked
+  while (est.popOutput(&out)) {
+    EXPECT_TRUE(out.frame_processed);
+    EXPECT_EQ(out.health, Health::kOk) << out.health_message;
+    processed_t.push_back(out.frame_t_s);
+  }
+  ASSERT_EQ(processed_t.size(), o.max_pending_frames);
+  for (std::size_t k = 0; k < processed_t.size(); ++k)  // the newest, oldest first; the oldest dropped
+    EXPECT_EQ(processed_t[k], d.frames[n_early - o.max_pending_frames + 1 + k].t_s) << k;
+  // With the queue empty again the next frame with its IMU is processed at once.
+  while (d.imu[i - 1].t_s < d.frames[n_early + 1].t_s) est.addImu(d.imu[i++], &w);
+  EstimatorOutput next;
+  ASSERT_TRUE(est.addFeatures(d.frames[n_early + 1], &next, &w)) << w;
+  EXPECT_TRUE(next.frame_processed);
+  EXPECT_EQ(next.health, Health::kOk) << next.health_message;
+}
+
+// IMU without frames overfills the estimator's buffer (imu_buffer_capacity): the oldest samples go.
+// Seen through the public API: a frame just older than the oldest kept sample is refused, one just
+// newer is accepted but cannot be propagated to (the samples since the state time were dropped),
+// while the same stream with a larger buffer is processed normally. ImuBuffer itself counts the
+// overflow.
+TEST(EstimatorInput, ImuBufferKeepsTheNewestUpToItsCap) {
+  FeatureSimOptions so;
+  so.duration_s = 3.0;
+  const SimData d = simulate(so);
+  const std::size_t cap = 100, n_after = 300;  // 1.5 s at 200 Hz after the initial state
+  struct Run {
+    bool older_refused = false, newer_processed = false, processed_ok = false;
+    std::string older_warning, health_message;
+  };
+  std::size_t n_fed = 0;
+  auto run = [&](std::size_t capacity) {
+    EstimatorOptions o = defaultSimEstimatorOptions(so);
+    o.imu_buffer_capacity = capacity;
+    Estimator est(o);
+    std::string w;
+    std::size_t i = 0;
+    while (d.imu[i].t_s <= d.frames[0].t_s) est.addImu(d.imu[i++], &w);
+    EXPECT_TRUE(est.initialize(truthAt(d, d.frames[0].t_s), defaultP0(), &w)) << w;
+    const std::size_t end = i + n_after;
+    while (i < end) EXPECT_TRUE(est.addImu(d.imu[i++], &w)) << w;
+    n_fed = i;
+    ImuState fast;
+    EXPECT_TRUE(est.latestImuState(&fast));
+    EXPECT_NEAR(fast.t_s, d.imu[i - 1].t_s, 1e-12);
+    const double oldest_kept_t = d.imu[i - cap].t_s;  // with capacity == cap
+    Run r;
+    FeatureFrame older = d.frames[1], newer = d.frames[1];
+    older.t_s = oldest_kept_t - 1e-4;
+    newer.t_s = oldest_kept_t + 1e-4;
+    EstimatorOutput out;
+    const bool older_ok = est.addFeatures(older, &out, &r.older_warning);
+    r.older_refused = !older_ok && !out.frame_processed;  // dropped on arrival, never reached the filter
+    w.clear();
+    est.addFeatures(newer, &out, &w);
+    r.newer_processed = out.frame_processed;  // reached the filter (not refused as older)
+    r.processed_ok = out.frame_processed && out.health == Health::kOk;
+    r.health_message = out.health_message;
+    return r;
+  };
+  const Run small = run(cap);
+  EXPECT_TRUE(small.older_refused);
+  EXPECT_NE(small.older_warning.find("older than the buffered IMU"), std::string::npos) << small.older_warning;
+  EXPECT_TRUE(small.newer_processed);
+  EXPECT_FALSE(small.processed_ok);
+  EXPECT_NE(small.health_message.find("propagation failed"), std::string::npos) << small.health_message;
+  const Run large = run(10 * cap);
+  EXPECT_FALSE(large.older_refused) << large.older_warning;
+  EXPECT_TRUE(large.processed_ok) << large.health_message;
+
+  ImuBuffer buf(cap);
+  for (std::size_t k = 0; k < n_fed; ++k) ASSERT_EQ(buf.push(d.imu[k]), ImuPushResult::kAccepted);
+  EXPECT_EQ(buf.size(), cap);
+  EXPECT_EQ(buf.overflowCount(), n_fed - cap);
+  EXPECT_EQ(buf.front().t_s, d.imu[n_fed - cap].t_s);
+  EXPECT_EQ(buf.back().t_s, d.imu[n_fed - 1].t_s);
 }
 
 TEST(EstimatorInput, DetectsDivergence) {
