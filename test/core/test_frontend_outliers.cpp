@@ -96,15 +96,18 @@ Score run(RansacMethod method, double rot_deg, double trans_m, double gyro_error
 }  // namespace
 
 TEST(Ransac, TwoPointAgainstEssentialOnSyntheticScenes) {
+  // ess_recall / ess_precision: the essential-matrix option as measured here (40 scenes per case);
+  // its bounds sit 5 points below, so that a regression of the option fails.
   struct Case {
     const char* name;
     double rot_deg, trans_m, gyro_err_rad;
+    double ess_recall, ess_precision;
   };
-  const Case cases[] = {{"moving, exact gyro", 2.0, 0.10, 0.0},
-                        {"moving, gyro off by 0.2 deg", 2.0, 0.10, 0.2 * M_PI / 180.0},
-                        {"slow, 2 cm", 1.0, 0.02, 0.0},
-                        {"pure rotation (hover)", 2.0, 0.0, 0.0},
-                        {"pure rotation, gyro off 0.2 deg", 2.0, 0.0, 0.2 * M_PI / 180.0}};
+  const Case cases[] = {{"moving, exact gyro", 2.0, 0.10, 0.0, 0.900, 0.953},
+                        {"moving, gyro off by 0.2 deg", 2.0, 0.10, 0.2 * M_PI / 180.0, 0.900, 0.953},
+                        {"slow, 2 cm", 1.0, 0.02, 0.0, 0.877, 0.970},
+                        {"pure rotation (hover)", 2.0, 0.0, 0.0, 0.841, 0.997},
+                        {"pure rotation, gyro off 0.2 deg", 2.0, 0.0, 0.2 * M_PI / 180.0, 0.841, 0.997}};
   for (const Case& c : cases) {
     const Score two = run(RansacMethod::kTwoPoint, c.rot_deg, c.trans_m, c.gyro_err_rad, 40);
     const Score ess = run(RansacMethod::kEssential, c.rot_deg, c.trans_m, c.gyro_err_rad, 40);
@@ -113,6 +116,10 @@ TEST(Ransac, TwoPointAgainstEssentialOnSyntheticScenes) {
                 c.name, 100 * two.recall, 100 * two.precision, two.ms, 100 * ess.recall, 100 * ess.precision, ess.ms);
     EXPECT_GT(two.recall, 0.88) << c.name;
     EXPECT_GT(two.precision, 0.9) << c.name;
+    EXPECT_GT(ess.recall, c.ess_recall - 0.05) << c.name;
+    EXPECT_GT(ess.precision, c.ess_precision - 0.05) << c.name;
+    // The reason for the default: two-point catches at least as many outliers in every case.
+    EXPECT_GE(two.recall, ess.recall) << c.name;
   }
 }
 

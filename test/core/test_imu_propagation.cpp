@@ -173,8 +173,13 @@ TEST(ImuPropagation, TransitionMatchesNumericalJacobian) {
     std::printf("[figure] Phi vs numerical Jacobian over %2d step(s), worst of 30 (relative, non-identity part): "
                 "closed form %.2e | paper eq.69 as printed %.2e | first order I+F dt %.2e\n",
                 steps, worst_closed, worst_paper, worst_first);
-    EXPECT_LT(worst_closed, 1e-4);
+    // Bounds about 3x the measured worst cases (1 step / 10 steps): closed form 5.9e-6 / 1.7e-6, the
+    // printed eq. 69 8.0e-6 / 7.6e-6, first order 2.6e-2 / 1.2e-2.
+    EXPECT_LT(worst_closed, 2e-5);
+    EXPECT_LT(worst_paper, 3e-5);
+    EXPECT_LT(worst_first, 8e-2);
     EXPECT_LT(worst_closed * 10.0, worst_first) << "closed form should be far better than first order";
+    EXPECT_LT(worst_paper * 100.0, worst_first) << "the printed eq. 69 is a second-order model, not I + F dt";
   }
 }
 
