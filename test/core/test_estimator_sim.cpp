@@ -37,17 +37,22 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
   FeatureSimOptions so;
   so.duration_s = 30.0;
   so.seed = 21;
+  // Roll and pitch of +-0.5 rad at 1.5-1.7 rad/s: the lever arm is observable through the rotation
+  // (on the default, gentler motion it barely moves: measured 10.8 -> 13.5 mm).
+  so.trajectory.euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
+  so.trajectory.euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
   const SimData d = simulate(so);
-  // Estimated: start 0.5 deg / 1 cm off (inside the prior), the filter must pull them in.
+  // Estimated: start 0.45 deg / 32 mm off, inside a 0.01 rad / 3 cm prior; the filter must pull them in.
   EstimatorOptions eo = defaultSimEstimatorOptions(so);
   eo.extrinsic_rot_std_rad = 0.01;
-  eo.extrinsic_pos_std_m = 0.01;
+  eo.extrinsic_pos_std_m = 0.03;
   eo.extrinsics.q_b_c = (Quaternion::exp(Vec3(0.006, -0.004, 0.003)) * so.extrinsics.q_b_c).normalized();
-  eo.extrinsics.p_c_in_b += Vec3(0.008, -0.006, 0.004);
+  eo.extrinsics.p_c_in_b += Vec3(0.024, -0.018, 0.012);
   const double rot0 = angleBetween(eo.extrinsics.q_b_c, so.extrinsics.q_b_c);
   const double pos0 = (eo.extrinsics.p_c_in_b - so.extrinsics.p_c_in_b).norm();
   Estimator est(eo);
   SimRunResult r = runEstimatorOnSim(d, eo, 3, false);
+  ASSERT_FALSE(r.diverged) << r.message;
   // runEstimatorOnSim builds its own estimator: rerun here to read the final extrinsics.
   {
     std::string w;
@@ -71,11 +76,13 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
     const Mat3 P_ext = est.filterState().P.block<3, 3>(18, 18);
     const double nees_ext = dp_ext.dot(P_ext.ldlt().solve(dp_ext));
     std::printf("[extrinsics] estimated: rotation error %.3f -> %.3f deg, translation error %.1f -> %.1f mm "
-                "(std %.1f %.1f %.1f mm, NEES %.2f: the lever arm is weakly observable on this motion); "
-                "final position error %.3f m\n", rot0 * 180 / M_PI, rot1 * 180 / M_PI, pos0 * 1e3, pos1 * 1e3,
-                1e3 * std::sqrt(P_ext(0, 0)), 1e3 * std::sqrt(P_ext(1, 1)), 1e3 * std::sqrt(P_ext(2, 2)), nees_ext,
-                r.final_pos_err_m);
-    EXPECT_LT(rot1, 0.5 * rot0);
+                "(std %.1f %.1f %.1f mm, NEES %.2f); final position error %.3f m\n", rot0 * 180 / M_PI,
+                rot1 * 180 / M_PI, pos0 * 1e3, pos1 * 1e3, 1e3 * std::sqrt(P_ext(0, 0)), 1e3 * std::sqrt(P_ext(1, 1)),
+                1e3 * std::sqrt(P_ext(2, 2)), nees_ext, r.final_pos_err_m);
+    // Measured: rotation 0.447 -> 0.011 deg, translation 32.3 -> 2.2 mm (std ~1.1 mm), NEES 3.5.
+    EXPECT_LT(rot1, 0.2 * rot0);
+    EXPECT_LT(pos1, 0.25 * pos0);
+    EXPECT_LT(std::sqrt(P_ext.trace()), 0.25 * std::sqrt(3.0) * eo.extrinsic_pos_std_m);  // the covariance shrank too
     EXPECT_LT(nees_ext, 14.2);  // chi2(3) 99.7 %: the translation estimate is consistent with its covariance
     EXPECT_LT(r.final_pos_err_m, 0.2);
   }
@@ -89,18 +96,47 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
   EXPECT_LT(rf.final_pos_err_m, 0.2);
 }
 
+// 2 % of tracked observations jump by 20 px (about a quarter of the 15-frame tracks is hit). The
+// triangulation's reprojection check (max_reprojection_px) would catch most of them before the gate,
+// so it is switched off here: the chi-square gate is the only defense. With the gate the outliers
+// are rejected and the error stays that of clean data; with the gate effectively off (a huge
+// chi2_multiplier) they are used and the error grows.
 TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
   FeatureSimOptions so;
   so.duration_s = 30.0;
   so.seed = 31;
-  so.outlier_prob = 0.02;  // 2 % of tracked observations jump by 20 px: ~25 % of 15-frame tracks hit
+  so.outlier_prob = 0.02;
+  so.outlier_px = 20.0;
   const SimData d = simulate(so);
-  const SimRunResult r = runEstimatorOnSim(d, defaultSimEstimatorOptions(so), 5, true);
-  std::printf("[outliers] 2 %% of observations off by 20 px: final position error %.3f m, rms %.3f m, per frame "
-              "%.1f candidates, %.1f rejected by triangulation, %.1f by the gate, %.1f used; NEES rot %.2f pos %.2f\n",
-              r.final_pos_err_m, r.rms_pos_err_m, r.mean_candidates, r.mean_rejected_tri, r.mean_rejected_gate,
-              r.mean_features_used, r.mean_nees_rot, r.mean_nees_pos);
+  FeatureSimOptions clean_so = so;
+  clean_so.outlier_prob = 0.0;
+  const SimData clean = simulate(clean_so);
+  EstimatorOptions eo = defaultSimEstimatorOptions(so);
+  eo.max_reprojection_px = 1000.0;
+  EstimatorOptions no_gate = eo;
+  no_gate.chi2_multiplier = 1e9;
+  const SimRunResult r = runEstimatorOnSim(d, eo, 5, true);
+  const SimRunResult rn = runEstimatorOnSim(d, no_gate, 5, true);
+  const SimRunResult rc = runEstimatorOnSim(clean, eo, 5, true);
+  auto print = [](const char* name, const SimRunResult& x) {
+    std::printf("[outliers] %-28s final position error %.3f m, rms %.3f m, max %.3f m; per frame %.2f candidates, "
+                "%.2f rejected by triangulation, %.2f by the gate, %.2f used; NEES rot %.2f pos %.2f\n",
+                name, x.final_pos_err_m, x.rms_pos_err_m, x.max_pos_err_m, x.mean_candidates, x.mean_rejected_tri,
+                x.mean_rejected_gate, x.mean_features_used, x.mean_nees_rot, x.mean_nees_pos);
+  };
+  print("clean data, gate on:", rc);
+  print("2 % x 20 px, gate on:", r);
+  print("2 % x 20 px, gate off:", rn);
   ASSERT_FALSE(r.diverged) << r.message;
-  EXPECT_GT(r.mean_rejected_gate + r.mean_rejected_tri, 0.5);
-  EXPECT_LT(r.final_pos_err_m, 0.2);
+  ASSERT_FALSE(rn.diverged) << rn.message;
+  ASSERT_FALSE(rc.diverged) << rc.message;
+  // Measured: gate rejections per frame 1.58 with outliers against 0.42 on clean data (the 5 % a
+  // 95 % gate rejects); without the gate none, 8.7 instead of 7.1 features used, rms 0.058 against
+  // 0.028 m.
+  EXPECT_GT(r.mean_rejected_gate, rc.mean_rejected_gate + 0.7);
+  EXPECT_EQ(rn.mean_rejected_gate, 0.0);
+  EXPECT_GT(rn.mean_features_used, r.mean_features_used + 1.0);
+  EXPECT_GT(rn.rms_pos_err_m, 1.5 * r.rms_pos_err_m);
+  EXPECT_LT(r.rms_pos_err_m, 0.05);
+  EXPECT_LT(r.final_pos_err_m, 0.1);
 }
