@@ -60,8 +60,9 @@ file(GLOB ADAPTER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/ros/test_*.
 foreach(test_src ${ADAPTER_TESTS})
   get_filename_component(test_name ${test_src} NAME_WE)
   add_executable(${test_name} ${test_src})
-  target_link_libraries(${test_name} mono_msckf_ros_common mono_msckf_test_support GTest::GTest GTest::Main
-    Threads::Threads)
+  target_link_libraries(${test_name} mono_msckf_ros_common mono_msckf_test_support mono_msckf_gtest_main
+    GTest::GTest Threads::Threads)
   set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   add_test(NAME ${test_name} COMMAND ${test_name})
+  set_tests_properties(${test_name} PROPERTIES SKIP_REGULAR_EXPRESSION "MONO_MSCKF_SKIPPED_NO_FAILURE")
 endforeach()

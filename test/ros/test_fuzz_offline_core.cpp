@@ -21,6 +21,7 @@
 #include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/time_guard.h"
 #include "support/frontend_test_data.h"
+#include "support/shared_data.h"
 
 using namespace mono_msckf;
 
@@ -174,6 +175,7 @@ class Mutator {
 }  // namespace
 
 TEST(FuzzOfflineCore, MutatedMessagesAmongRealData) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
   const test::EurocFrames frames = test::loadEurocFrames();
   ASSERT_GT(frames.t_s.size(), 90u) << "real EuRoC frames missing under " << test::eurocMavDir();
   const double clip = frames.t_s.back() - frames.t_s.front();
