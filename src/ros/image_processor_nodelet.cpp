@@ -133,10 +133,15 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
   for (const auto& r : released_) {
     switch (r.verdict) {
       case V::kJumpBack:
-      case V::kJumpAhead:
         // The IMU stream usually shows the same jump first and has restarted the front-end already.
         if (imu_check_.restarts() == imu_restarts_seen_) restartLocked("image " + r.message);
         else NODELET_WARN("image %s", r.message.c_str());
+        imu_restarts_seen_ = imu_check_.restarts();
+        break;
+      case V::kJumpAhead:
+        // A camera outage with the IMU going on: the front-end drops its stale tracks itself
+        // (frontend/max_frame_gap_s).
+        NODELET_WARN("image %s", r.message.c_str());
         imu_restarts_seen_ = imu_check_.restarts();
         break;
       case V::kNotIncreasing:

@@ -139,11 +139,16 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
   for (const auto& r : released_frames_) {
     switch (r.verdict) {
       case V::kJumpBack:
-      case V::kJumpAhead:
         // The IMU stream usually shows the same jump first and has reset the filter already (the
         // features lag behind it by the front-end's latency, seconds of data at 5x play).
         if (imu_check_.restarts() == imu_restarts_seen_) resetLocked("features " + r.message);
         else NODELET_WARN("features %s", r.message.c_str());
+        imu_restarts_seen_ = imu_check_.restarts();
+        break;
+      case V::kJumpAhead:
+        // Frames missing for a while (camera outage, frames dropped upstream under load) while the IMU
+        // went on: the filter propagates across, nothing to reset.
+        NODELET_WARN("features %s", r.message.c_str());
         imu_restarts_seen_ = imu_check_.restarts();
         break;
       case V::kNotIncreasing:
