@@ -22,9 +22,18 @@ endif()
 # plain CMake (no catkin, no ROS): the fast loop for algorithm work.
 option(MONO_MSCKF_CORE_ONLY "Build only the ROS-free core, tests and benchmarks" OFF)
 option(MONO_MSCKF_TSAN "Build with ThreadSanitizer" OFF)
+option(MONO_MSCKF_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(MONO_MSCKF_TSAN AND MONO_MSCKF_ASAN)
+  message(FATAL_ERROR "MONO_MSCKF_TSAN and MONO_MSCKF_ASAN cannot be combined")
+endif()
 if(MONO_MSCKF_TSAN)
   add_compile_options(-fsanitize=thread -g)
   add_link_options(-fsanitize=thread)
+endif()
+if(MONO_MSCKF_ASAN)
+  # UBSan findings abort when UBSAN_OPTIONS has halt_on_error=1 (scripts/test.sh --sanitize address sets it).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Eigen3 REQUIRED)

@@ -4,7 +4,11 @@ MONO_MSCKF_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MONO_MSCKF_BUILD="${MONO_MSCKF_BUILD:-$MONO_MSCKF_ROOT/build}"
 # Hidden, so that roslaunch/roslib, which walk the package folder following links, do not find the
 # package a second time through the workspace's src/mono_msckf link back to this repository.
-MONO_MSCKF_WS="$MONO_MSCKF_BUILD/.ws"
+# MONO_MSCKF_WS chooses another workspace (the sanitizer builds of scripts/test.sh: build/.ws-asan,
+# build/.ws-tsan); keep it hidden (a dot name) under build/ for the same reason.
+MONO_MSCKF_WS="${MONO_MSCKF_WS:-$MONO_MSCKF_BUILD/.ws}"
+# Where build.sh and test.sh write their logs (build.log, ctest.log, ...).
+MONO_MSCKF_LOGS="${MONO_MSCKF_LOGS:-$MONO_MSCKF_BUILD}"
 MONO_MSCKF_PKG_BUILD="$MONO_MSCKF_WS/build/mono_msckf"   # tests/ and bench/ binaries live here
 MONO_MSCKF_VENV="${MONO_MSCKF_VENV:-$MONO_MSCKF_ROOT/.venv}"
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
