@@ -141,6 +141,18 @@ estimator:
   max_gyro_bias_rad_s: 0.5           # [rad/s]
   max_accel_bias_m_s2: 3.0           # [m/s^2]
   psd_check_period_frames: 10        # full covariance (LDLT) check every N frames; finiteness every frame [frames]
+  # Health monitor: divergence symptoms while the numbers still look sane. A failing check makes the
+  # output "degraded" (the filter keeps running); failing checks for health_diverged_after_s make it
+  # "diverged" (reset). Gate and NIS are judged on every gate-tested feature, accepted or not.
+  health_monitor_enabled: true       # run the three checks below [bool]
+  health_window_s: 1.0               # sliding window of the gate and NIS statistics [s]
+  health_min_gate_features: 30       # gate-tested features in the window needed to judge gate and NIS [count]
+  health_max_gate_reject_fraction: 0.4  # more of them rejected by the chi-square gate: failing [0..1]
+  health_max_nis_per_dof: 1.5        # their NIS r' S^-1 r per row above this: failing (expectation 1) [-]
+  health_pos_growth_window_s: 2.0    # window of the position std growth [s]
+  health_max_pos_std_growth_m_s: 0.1 # sqrt(trace P_pos) growing faster than this: failing [m/s]
+  health_release_fraction: 0.5       # a failing check recovers below healthy + this x (threshold - healthy) [0..1]
+  health_diverged_after_s: 1.5       # failing checks this long (data time): diverged, the caller resets [s]
 
 # --- ROS adapters (nodelets only; all optional, defaults shown) --------------------------------------
 ros:

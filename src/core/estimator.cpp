@@ -11,6 +11,7 @@
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/filter/augment.h"
 #include "mono_msckf/core/filter/health.h"
+#include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/filter/window.h"
@@ -37,7 +38,8 @@ struct Estimator::Impl {
         imu(o.imu_buffer_capacity, o.max_abs_gyro_rad_s, o.max_abs_accel_m_s2),
         init(o),
         features(o.max_map_features),
-        chi2(0.95, 4 * o.max_clones + 8) {
+        chi2(0.95, 4 * o.max_clones + 8),
+        monitor(o.health_monitor) {
     tri.min_parallax_rad = o.min_parallax_rad;
     tri.min_depth_m = o.min_depth_m;
     tri.max_depth_m = o.max_depth_m;
@@ -53,12 +55,14 @@ struct Estimator::Impl {
     features.clear();
     pending.clear();
     outputs.clear();
+    monitor.reset();
     state = FilterState();
     state.estimate_extrinsics = opt.estimate_extrinsics;
     state.use_fej = opt.use_fej;
     state.extrinsics = opt.extrinsics;
     initialized = false;
     diverged = false;
+    was_degraded = false;
     last_frame_t = -1e300;
     next_clone_id = 0;
     last_wait_log_t = -1e300;
@@ -77,8 +81,10 @@ struct Estimator::Impl {
       state.P.block<3, 3>(18, 18) = Mat3::Identity() * opt.extrinsic_pos_std_m * opt.extrinsic_pos_std_m;
     }
     features.clear();
+    monitor.reset();
     initialized = true;
     diverged = false;
+    was_degraded = false;
     fast = x;
   }
 
@@ -95,6 +101,7 @@ struct Estimator::Impl {
   bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   void updateWithTracks(EstimatorOutput* out);
   void drainPending();
+  Health monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats);
 
   EstimatorOptions opt;
   ImuPropagator propagator;
@@ -104,10 +111,12 @@ struct Estimator::Impl {
   Chi2Table chi2;
   TriangulationOptions tri;
   UpdateOptions upd;
+  HealthMonitor monitor;
   FilterState state;
   ImuState fast;  // IMU-rate propagated state
   bool initialized = false;
   bool diverged = false;
+  bool was_degraded = false;  // the previous frame was kDegraded (warn once per episode)
   double last_frame_t = -1e300;
   std::uint64_t next_clone_id = 0;
   double last_wait_log_t = -1e300;
@@ -190,8 +199,14 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         tri_ms += msSince(t0);
         if (tr == TriangulationResult::kOk) {
           ok = true;  // triangulated: the track is consumed whether or not it passes the gate
-          if (buildProjectedFeature(state, idx, uv, to.p_in_w, &pf) &&
-              passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf)) {
+          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf);
+          const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
+          if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
+            ++out->gate_tested;
+            out->gate_nis += pf.gamma;
+            out->gate_dof += static_cast<int>(pf.r.size());
+          }
+          if (pass) {
             accepted.push_back(pf);
             out->points_in_w.push_back(to.p_in_w);
             ++used;
@@ -214,6 +229,17 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   if (!accepted.empty()) ekfUpdate(accepted, upd, &state, &stats);
   out->timings.update_ms = msSince(t_up) + build_ms;  // Jacobians, nullspace, gate, QR, EKF
   out->features_used = static_cast<int>(accepted.size());
+}
+
+Health Estimator::Impl::monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats) {
+  FrameHealthInput in;
+  in.t_s = state.imu.t_s;
+  in.gate_tested = out.gate_tested;
+  in.gate_rejected = out.gate_tested - out.features_used;  // every gate-passing feature is used
+  in.gate_nis = out.gate_nis;
+  in.gate_dof = out.gate_dof;
+  in.pos_std_m = std::sqrt(std::max(0.0, state.P.block<3, 3>(6, 6).trace()));
+  return monitor.addFrame(in, message, stats);
 }
 
 bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning) {
@@ -264,11 +290,16 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
 
   std::string msg;
   out->health = checkHealth(state, opt, &msg, next_clone_id % static_cast<std::uint64_t>(opt.psd_check_period_frames) == 0);
+  // Sane numbers: are they still consistent with the measurements?
+  if (out->health == Health::kOk) out->health = monitorHealth(*out, &msg, &out->health_stats);
   out->health_message = msg;
   if (out->health == Health::kDiverged) {
     diverged = true;
     setWarning(warning, "filter diverged: " + msg);
+  } else if (out->health == Health::kDegraded && !was_degraded) {
+    setWarning(warning, "filter " + msg);  // once per episode: every output carries the message
   }
+  was_degraded = out->health == Health::kDegraded;
   imu.dropBefore(state.imu.t_s);
   fast = state.imu;
   // Bring the IMU-rate state up to the newest buffered sample.

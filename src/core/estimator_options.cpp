@@ -68,6 +68,18 @@ std::string EstimatorOptions::validate() const {
   if (!pos(max_gyro_bias_rad_s)) return "max_gyro_bias_rad_s must be > 0";
   if (!pos(max_accel_bias_m_s2)) return "max_accel_bias_m_s2 must be > 0";
   if (psd_check_period_frames < 1) return "psd_check_period_frames must be >= 1";
+  const HealthMonitorOptions& h = health_monitor;
+  if (!pos(h.window_s)) return "health_window_s must be > 0";
+  if (h.min_gate_features < 1) return "health_min_gate_features must be >= 1";
+  if (!(std::isfinite(h.max_gate_reject_fraction) && h.max_gate_reject_fraction > 0.0 && h.max_gate_reject_fraction < 1.0))
+    return "health_max_gate_reject_fraction must be in (0, 1)";
+  if (!(std::isfinite(h.max_nis_per_dof) && h.max_nis_per_dof > 1.0))
+    return "health_max_nis_per_dof must be > 1 (its expectation is 1)";
+  if (!pos(h.pos_growth_window_s)) return "health_pos_growth_window_s must be > 0";
+  if (!pos(h.max_pos_std_growth_m_s)) return "health_max_pos_std_growth_m_s must be > 0";
+  if (!(std::isfinite(h.release_fraction) && h.release_fraction >= 0.0 && h.release_fraction <= 1.0))
+    return "health_release_fraction must be in [0, 1]";
+  if (!(std::isfinite(h.diverged_after_s) && h.diverged_after_s >= 0.0)) return "health_diverged_after_s must be >= 0";
   return "";
 }
 
@@ -109,7 +121,13 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
      << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s
      << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "  psd_check_period_frames: " << psd_check_period_frames
-     << "\n";
+     << "\n"
+     << "  health monitor: enabled " << health_monitor.enabled << " window_s " << health_monitor.window_s
+     << " min_gate_features " << health_monitor.min_gate_features << " max_gate_reject_fraction "
+     << health_monitor.max_gate_reject_fraction << " max_nis_per_dof " << health_monitor.max_nis_per_dof << "\n"
+     << "    pos_growth_window_s " << health_monitor.pos_growth_window_s << " max_pos_std_growth_m_s "
+     << health_monitor.max_pos_std_growth_m_s << " release_fraction " << health_monitor.release_fraction
+     << " diverged_after_s " << health_monitor.diverged_after_s << "\n";
 }
 
 }  // namespace mono_msckf

@@ -25,7 +25,20 @@ struct Extrinsics {
   Vec3 p_c_in_b = Vec3::Zero();
 };
 
-enum class Health { kOk, kNotInitialized, kDiverged };
+// kDegraded (issue 9): the filter still runs but a divergence symptom is present (filter/
+// health_monitor.h; health_message names the check and its numbers); persisting, it becomes
+// kDiverged. Appended last so that the older values keep their numbers.
+enum class Health { kOk, kNotInitialized, kDiverged, kDegraded };
+
+// The divergence monitor's statistics after a frame (filter/health_monitor.h), over its windows.
+struct HealthStatistics {
+  int gate_features = 0;               // features gate-tested in the window (accepted or not)
+  double gate_reject_fraction = 0.0;   //   fraction the chi-square gate rejected
+  double nis_per_dof = 0.0;            //   their sum r' S^-1 r / sum of rows (expectation 1)
+  double pos_std_m = 0.0;              // sqrt(trace) of the position covariance now
+  double pos_std_growth_m_s = 0.0;     //   its growth per second over the position window
+  bool pos_growth_valid = false;       //   false until the window spans its length
+};
 
 struct BackendTimings {  // milliseconds, one frame
   double propagate_ms = 0.0, augment_ms = 0.0, triangulate_ms = 0.0, update_ms = 0.0, prune_ms = 0.0,
@@ -53,6 +66,10 @@ struct EstimatorOutput {
   int rejected_parallax = 0;                        //   of which: parallax too small
   int rejected_gate = 0;                            // triangulated but failed the chi-square gate
   bool zupt_applied = false;                        // a still scene pinned the velocity to zero
+  int gate_tested = 0;                              // features whose gate distance was computed
+  double gate_nis = 0.0;                            //   sum of those distances r' S^-1 r
+  int gate_dof = 0;                                 //   sum of their rows
+  HealthStatistics health_stats;                    // the divergence monitor's window statistics
 };
 
 // The back-end: static initialization, then MSCKF propagation / augmentation / update / pruning.

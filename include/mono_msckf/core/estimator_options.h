@@ -7,6 +7,7 @@
 #include <string>
 
 #include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
 
@@ -87,6 +88,9 @@ struct EstimatorOptions {
   double max_accel_bias_m_s2 = 3.0;
   int psd_check_period_frames = 10;             // full (LDLT) covariance check every N frames;
                                                 //   finiteness and diagonal are checked every frame
+  HealthMonitorOptions health_monitor;          // divergence symptoms (filter/health_monitor.h): gate
+                                                //   rejections, update NIS, position std growth;
+                                                //   kDegraded, then kDiverged after diverged_after_s
 
   // Empty when valid, otherwise a message naming the offending parameter.
   std::string validate() const;

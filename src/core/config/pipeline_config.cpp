@@ -270,6 +270,17 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/max_gyro_bias_rad_s", &e->max_gyro_bias_rad_s);
   r->required("estimator/max_accel_bias_m_s2", &e->max_accel_bias_m_s2);
   r->required("estimator/psd_check_period_frames", &e->psd_check_period_frames);
+
+  HealthMonitorOptions& h = e->health_monitor;
+  r->required("estimator/health_monitor_enabled", &h.enabled);
+  r->required("estimator/health_window_s", &h.window_s);
+  r->required("estimator/health_min_gate_features", &h.min_gate_features);
+  r->required("estimator/health_max_gate_reject_fraction", &h.max_gate_reject_fraction);
+  r->required("estimator/health_max_nis_per_dof", &h.max_nis_per_dof);
+  r->required("estimator/health_pos_growth_window_s", &h.pos_growth_window_s);
+  r->required("estimator/health_max_pos_std_growth_m_s", &h.max_pos_std_growth_m_s);
+  r->required("estimator/health_release_fraction", &h.release_fraction);
+  r->required("estimator/health_diverged_after_s", &h.diverged_after_s);
 }
 
 }  // namespace

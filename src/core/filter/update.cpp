@@ -1,6 +1,7 @@
 #include "mono_msckf/core/filter/update.h"
 
 #include <algorithm>
+#include <limits>
 
 #include <Eigen/Dense>
 #include <Eigen/SPQRSupport>
@@ -55,7 +56,10 @@ bool passesGate(const FilterState& s, double sigma2, double multiplier, const Ch
   Eigen::MatrixXd S = f->H * Psub.selfadjointView<Eigen::Lower>() * f->H.transpose();
   S.diagonal().array() += sigma2;
   Eigen::LLT<Eigen::MatrixXd> llt(S);
-  if (llt.info() != Eigen::Success) return false;
+  if (llt.info() != Eigen::Success) {
+    f->gamma = std::numeric_limits<double>::quiet_NaN();
+    return false;
+  }
   f->gamma = f->r.dot(llt.solve(f->r));
   const int dof = static_cast<int>(f->r.size());
   return f->gamma < multiplier * chi2(dof);

@@ -30,6 +30,7 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
                            ProjectedFeature* out);
 
 // Mahalanobis test: gamma = r' (H P H' + sigma2 I)^-1 r < multiplier * chi2_0.95(rows).
+// f->gamma is NaN when S is not positive definite (the feature then fails).
 bool passesGate(const FilterState& s, double sigma2, double multiplier, const Chi2Table& chi2,
                 ProjectedFeature* f);
 

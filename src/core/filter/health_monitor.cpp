@@ -1,0 +1,113 @@
+#include "mono_msckf/core/filter/health_monitor.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace mono_msckf {
+
+namespace {
+constexpr double kHealthyNisPerDof = 1.0;  // expectation of r' S^-1 r / rows for a consistent filter
+// Frame times are sums of periods: window edges compare with this slack so that a 1 s window at
+// 20 Hz always holds 20 frames, not 20 or 21 depending on rounding.
+constexpr double kTimeSlackS = 1e-6;
+
+std::string format(const char* fmt, double a, double b, double c, double d) {
+  char buf[192];
+  std::snprintf(buf, sizeof(buf), fmt, a, b, c, d);
+  return buf;
+}
+}  // namespace
+
+void HealthMonitor::Check::judge(bool enough_evidence, double value, double threshold, double release) {
+  if (!enough_evidence) return;
+  if (value > threshold) failing = true;
+  else if (value < release) failing = false;
+}
+
+HealthMonitor::HealthMonitor(const HealthMonitorOptions& o) : opt_(o) {}
+
+void HealthMonitor::reset() {
+  frames_.clear();
+  gate_ = nis_ = position_ = Check();
+  degraded_ = false;
+  degraded_since_s_ = 0.0;
+}
+
+HealthStatistics HealthMonitor::statistics() const {
+  HealthStatistics st;
+  const FrameHealthInput& now = frames_.back();
+  int rejected = 0, dof = 0;
+  double nis = 0.0;
+  for (auto it = frames_.rbegin(); it != frames_.rend() && it->t_s > now.t_s - opt_.window_s + kTimeSlackS; ++it) {
+    st.gate_features += it->gate_tested;
+    rejected += it->gate_rejected;
+    nis += it->gate_nis;
+    dof += it->gate_dof;
+  }
+  if (st.gate_features > 0) st.gate_reject_fraction = static_cast<double>(rejected) / st.gate_features;
+  if (dof > 0) st.nis_per_dof = nis / dof;
+  st.pos_std_m = now.pos_std_m;
+  // frames_.front() is the newest frame at least a full window old, once there is one.
+  const FrameHealthInput& then = frames_.front();
+  const double dt = now.t_s - then.t_s;
+  st.pos_growth_valid = dt >= opt_.pos_growth_window_s - kTimeSlackS;
+  if (st.pos_growth_valid) st.pos_std_growth_m_s = (now.pos_std_m - then.pos_std_m) / dt;
+  return st;
+}
+
+std::string HealthMonitor::describeFailures(const HealthStatistics& st) const {
+  const bool judged = st.gate_features >= opt_.min_gate_features;
+  const std::string held = judged ? "" : " (held: too few features to judge)";
+  std::string out;
+  auto add = [&out](const std::string& s) { out += (out.empty() ? "" : "; ") + s; };
+  if (gate_.failing)
+    add(format("chi-square gate rejected %.0f%% of %.0f features in %.1f s (health_max_gate_reject_fraction %.2f)",
+               100.0 * st.gate_reject_fraction, st.gate_features, opt_.window_s, opt_.max_gate_reject_fraction) +
+        held);
+  if (nis_.failing)
+    add(format("feature NIS %.2f per dof over %.0f features in %.1f s (health_max_nis_per_dof %.2f)", st.nis_per_dof,
+               st.gate_features, opt_.window_s, opt_.max_nis_per_dof) +
+        held);
+  if (position_.failing)
+    add(format("position std grows %.3f m/s over %.1f s, now %.3f m (health_max_pos_std_growth_m_s %.3f)",
+               st.pos_std_growth_m_s, opt_.pos_growth_window_s, st.pos_std_m, opt_.max_pos_std_growth_m_s));
+  return out;
+}
+
+Health HealthMonitor::addFrame(const FrameHealthInput& in, std::string* message, HealthStatistics* stats) {
+  if (message) message->clear();
+  frames_.push_back(in);
+  // Keep the newest frame that is at least a full window old: the reference of both windows.
+  const double keep_s = std::max(opt_.window_s, opt_.pos_growth_window_s);
+  while (frames_.size() > 1 && frames_[1].t_s <= in.t_s - keep_s + kTimeSlackS) frames_.pop_front();
+  const HealthStatistics st = statistics();
+  if (stats) *stats = st;
+  if (!opt_.enabled) return Health::kOk;
+
+  const double r = opt_.release_fraction;
+  const bool judged = st.gate_features >= opt_.min_gate_features;
+  gate_.judge(judged, st.gate_reject_fraction, opt_.max_gate_reject_fraction, r * opt_.max_gate_reject_fraction);
+  nis_.judge(judged, st.nis_per_dof, opt_.max_nis_per_dof,
+             kHealthyNisPerDof + r * (opt_.max_nis_per_dof - kHealthyNisPerDof));
+  position_.judge(st.pos_growth_valid, st.pos_std_growth_m_s, opt_.max_pos_std_growth_m_s,
+                  r * opt_.max_pos_std_growth_m_s);
+  if (!gate_.failing && !nis_.failing && !position_.failing) {
+    degraded_ = false;
+    return Health::kOk;
+  }
+  if (!degraded_) {
+    degraded_ = true;
+    degraded_since_s_ = in.t_s;
+  }
+  const double for_s = in.t_s - degraded_since_s_;
+  const bool diverged = for_s >= opt_.diverged_after_s - kTimeSlackS;
+  if (message) {
+    *message = format(diverged ? "degraded for %.2f s (health_diverged_after_s %.2f): "
+                               : "degraded for %.2f s (diverged after %.2f s): ",
+                      for_s, opt_.diverged_after_s, 0.0, 0.0) +
+               describeFailures(st);
+  }
+  return diverged ? Health::kDiverged : Health::kDegraded;
+}
+
+}  // namespace mono_msckf
