@@ -146,7 +146,7 @@ estimator:
   # "diverged" (reset). Gate and NIS are judged on every gate-tested feature, accepted or not.
   health_monitor_enabled: true       # run the three checks below [bool]
   health_window_s: 1.0               # sliding window of the gate and NIS statistics [s]
-  health_min_gate_features: 30       # gate-tested features in the window needed to judge gate and NIS [count]
+  health_min_gate_features: 30       # gate-tested features in the window for the two thresholds below; fewer: raised by this / n, under a third: not judged [count]
   health_max_gate_reject_fraction: 0.4  # more of them rejected by the chi-square gate: failing [0..1]
   health_max_nis_per_dof: 1.5        # their NIS r' S^-1 r per row above this: failing (expectation 1) [-]
   health_pos_growth_window_s: 2.0    # window of the position std growth [s]

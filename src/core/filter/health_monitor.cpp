@@ -26,6 +26,12 @@ void HealthMonitor::Check::judge(bool enough_evidence, double value, double thre
 
 HealthMonitor::HealthMonitor(const HealthMonitorOptions& o) : opt_(o) {}
 
+int HealthMonitor::minJudgedFeatures() const { return (opt_.min_gate_features + 2) / 3; }
+
+double HealthMonitor::thresholdScale(int features) const {
+  return features >= opt_.min_gate_features ? 1.0 : static_cast<double>(opt_.min_gate_features) / std::max(features, 1);
+}
+
 void HealthMonitor::reset() {
   frames_.clear();
   gate_ = nis_ = position_ = Check();
@@ -46,6 +52,10 @@ HealthStatistics HealthMonitor::statistics() const {
   }
   if (st.gate_features > 0) st.gate_reject_fraction = static_cast<double>(rejected) / st.gate_features;
   if (dof > 0) st.nis_per_dof = nis / dof;
+  st.gate_judged = st.gate_features >= minJudgedFeatures();
+  const double k = thresholdScale(st.gate_features);
+  st.gate_reject_threshold = k * opt_.max_gate_reject_fraction;
+  st.nis_threshold = kHealthyNisPerDof + k * (opt_.max_nis_per_dof - kHealthyNisPerDof);
   st.pos_std_m = now.pos_std_m;
   // frames_.front() is the newest frame at least a full window old, once there is one.
   const FrameHealthInput& then = frames_.front();
@@ -56,18 +66,24 @@ HealthStatistics HealthMonitor::statistics() const {
 }
 
 std::string HealthMonitor::describeFailures(const HealthStatistics& st) const {
-  const bool judged = st.gate_features >= opt_.min_gate_features;
-  const std::string held = judged ? "" : " (held: too few features to judge)";
+  const int n = st.gate_features;
+  // The thresholds in force: raised when few features were tested.
+  char raised_gate[64] = "", raised_nis[64] = "";
+  if (st.gate_judged && n < opt_.min_gate_features) {
+    std::snprintf(raised_gate, sizeof(raised_gate), ", %.2f with %d features", st.gate_reject_threshold, n);
+    std::snprintf(raised_nis, sizeof(raised_nis), ", %.2f with %d features", st.nis_threshold, n);
+  }
+  const std::string held = st.gate_judged ? "" : " (held: too few features to judge)";
   std::string out;
   auto add = [&out](const std::string& s) { out += (out.empty() ? "" : "; ") + s; };
   if (gate_.failing)
-    add(format("chi-square gate rejected %.0f%% of %.0f features in %.1f s (health_max_gate_reject_fraction %.2f)",
-               100.0 * st.gate_reject_fraction, st.gate_features, opt_.window_s, opt_.max_gate_reject_fraction) +
-        held);
+    add(format("chi-square gate rejected %.0f%% of %.0f features in %.1f s (health_max_gate_reject_fraction %.2f",
+               100.0 * st.gate_reject_fraction, n, opt_.window_s, opt_.max_gate_reject_fraction) +
+        raised_gate + ")" + held);
   if (nis_.failing)
-    add(format("feature NIS %.2f per dof over %.0f features in %.1f s (health_max_nis_per_dof %.2f)", st.nis_per_dof,
-               st.gate_features, opt_.window_s, opt_.max_nis_per_dof) +
-        held);
+    add(format("feature NIS %.2f per dof over %.0f features in %.1f s (health_max_nis_per_dof %.2f", st.nis_per_dof, n,
+               opt_.window_s, opt_.max_nis_per_dof) +
+        raised_nis + ")" + held);
   if (position_.failing)
     add(format("position std grows %.3f m/s over %.1f s, now %.3f m (health_max_pos_std_growth_m_s %.3f)",
                st.pos_std_growth_m_s, opt_.pos_growth_window_s, st.pos_std_m, opt_.max_pos_std_growth_m_s));
@@ -85,9 +101,8 @@ Health HealthMonitor::addFrame(const FrameHealthInput& in, std::string* message,
   if (!opt_.enabled) return Health::kOk;
 
   const double r = opt_.release_fraction;
-  const bool judged = st.gate_features >= opt_.min_gate_features;
-  gate_.judge(judged, st.gate_reject_fraction, opt_.max_gate_reject_fraction, r * opt_.max_gate_reject_fraction);
-  nis_.judge(judged, st.nis_per_dof, opt_.max_nis_per_dof,
+  gate_.judge(st.gate_judged, st.gate_reject_fraction, st.gate_reject_threshold, r * opt_.max_gate_reject_fraction);
+  nis_.judge(st.gate_judged, st.nis_per_dof, st.nis_threshold,
              kHealthyNisPerDof + r * (opt_.max_nis_per_dof - kHealthyNisPerDof));
   position_.judge(st.pos_growth_valid, st.pos_std_growth_m_s, opt_.max_pos_std_growth_m_s,
                   r * opt_.max_pos_std_growth_m_s);

@@ -8,8 +8,8 @@
 //   position  the position std grows fast: visual updates no longer constrain it.
 // Gate and NIS are judged over all gate-tested features (accepted or not) of a sliding window of
 // data time: single frames are too noisy, and the NIS of the ACCEPTED features alone is capped by
-// the gate itself (measured: it stayed below 1.3 per dof under every injected fault, as on clean
-// runs). The position std growth has its own, longer window.
+// the gate itself (measured: it stayed below 1.3 per dof under every injected fault, and reached
+// 1.31 on clean slow motion). The position std growth has its own, longer window.
 // A check fails when its statistic exceeds its threshold and keeps failing (hysteresis) until the
 // statistic falls back below the release level between the healthy value and the threshold: a
 // fault's first burst of rejections, followed by a lull while the filter partly absorbs the
@@ -27,7 +27,8 @@ namespace mono_msckf {
 struct HealthMonitorOptions {
   bool enabled = true;
   double window_s = 1.0;                  // sliding window of the gate and NIS statistics [s]
-  int min_gate_features = 30;             // gate-tested features in the window to judge gate and NIS
+  int min_gate_features = 30;             // gate-tested features in the window for the two thresholds
+                                          //   below as given (see thresholdScale())
   double max_gate_reject_fraction = 0.4;  // rejected by the gate / gate-tested, over the window
   double max_nis_per_dof = 1.5;           // sum r' S^-1 r / sum rows of the gate-tested features
   double pos_growth_window_s = 2.0;       // window of the position std growth [s]
@@ -63,6 +64,12 @@ class HealthMonitor {
     void judge(bool enough_evidence, double value, double threshold, double release);
   };
   HealthStatistics statistics() const;
+  // Over fewer than min_gate_features features a window statistic is noisier: the thresholds'
+  // excess over the healthy value is multiplied by min_gate_features / n, and below a third of
+  // min_gate_features nothing is judged. (A fault that breaks triangulation leaves few features
+  // to test, each far off: a fixed evidence floor would hide it.)
+  double thresholdScale(int features) const;
+  int minJudgedFeatures() const;
   std::string describeFailures(const HealthStatistics& st) const;
 
   HealthMonitorOptions opt_;
