@@ -209,6 +209,7 @@ void MsckfNodelet::drainOutputsLocked() {
 
 void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
   ++frames_out_;
+  if (out.health == Health::kDegraded) ++frames_degraded_;
   last_output_ = out;
   have_output_ = true;
   if (out.just_initialized) NODELET_INFO("filter initialized at t = %.3f s", out.state.t_s);
@@ -301,6 +302,10 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   } else if (!divergence_message_.empty() &&
              (!init || (ros::WallTime::now() - divergence_wall_).toSec() < kDivergenceReportS)) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, divergence_message_);
+  } else if (init && have_output_ && last_output_.health == Health::kDegraded) {
+    // A divergence symptom (gate rejections, NIS, covariance growth): still running, ERROR + reset follow
+    // if it lasts estimator/health_diverged_after_s.
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "degraded: " + last_output_.health_message);
   } else if (!init) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not initialized (waiting for a still scene)");
   } else {
@@ -323,6 +328,12 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("imu wild stamps dropped", imu_check_.wild());
   stat.add("imu timeline restarts", imu_check_.restarts());
   stat.add("imu inbox overflow", imu_inbox_overflow_);
+  stat.add("frames degraded", frames_degraded_);
+  if (have_output_ && last_output_.health_stats.gate_judged) {
+    stat.add("gate reject fraction (window)", last_output_.health_stats.gate_reject_fraction);
+    stat.add("NIS per dof (window)", last_output_.health_stats.nis_per_dof);
+  }
+  stat.add("position std m", have_output_ ? last_output_.health_stats.pos_std_m : 0.0);
   stat.add("last warning", last_warning_);
 }
 

@@ -289,6 +289,7 @@ class OfflineRun {
                 frames_, frames_bad_, imu_fed_, check_.dropped() + imu_refused_, check_.wild(), resets_);
     std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
                 args_.out.c_str(), args_.out.c_str());
+    std::printf("health: %zu frames degraded (health monitor)\n", frames_degraded_);
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene found)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
@@ -389,6 +390,7 @@ class OfflineRun {
       estimator_->reset();
       return;
     }
+    if (out.health == Health::kDegraded) ++frames_degraded_;
     if (out.initialized) traj_.write(out.state, out.P_imu);
     if (ft) {
       ft->be = out.timings;
@@ -408,6 +410,7 @@ class OfflineRun {
   ImuStreamCheck check_;
   std::vector<ImuSample> imu_;
   std::size_t next_imu_ = 0, imu_fed_ = 0, imu_refused_ = 0, frames_ = 0, frames_bad_ = 0, resets_ = 0;
+  std::size_t frames_degraded_ = 0;  // frames the health monitor marked kDegraded (symptom, no reset)
   std::size_t warnings_printed_ = 0;
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
   std::vector<double> fe_ms_, be_ms_;

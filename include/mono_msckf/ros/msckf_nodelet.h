@@ -73,7 +73,7 @@ class MsckfNodelet : public nodelet::Nodelet {
 
   // Counters for diagnostics and logs.
   std::size_t imu_count_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, imu_inbox_overflow_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, imu_inbox_overflow_ = 0, frames_degraded_ = 0;
   std::string divergence_message_;  // the newest divergence, shown on /diagnostics (see noteDivergenceLocked)
   ros::WallTime divergence_wall_;
   static constexpr double kDivergenceReportS = 5.0;
