@@ -116,7 +116,8 @@ estimator:
   triangulation_max_iterations: 10   # Gauss-Newton iterations [count]
   # Static initialization (paper Algorithm 1)
   still_max_displacement_px: 0.8     # max feature motion between frames to call the scene still [px]
-  still_min_frames: 30               # consecutive still frames before initializing [frames]
+  still_displacement_quantile: 0.8   # quantile of the track displacements judged, not the max (gain jitter) [1]
+  still_min_frames: 18               # consecutive still frames before initializing (0.85 s at 20 Hz) [frames]
   still_min_tracked_features: 20     # fewer tracked features: cannot judge motion [count]
   still_max_imu_gap_s: 0.05          # a longer IMU gap in the still interval: wait [s]
   still_max_window_s: 3.0            # IMU averaged over at most the last this much of the still interval [s]

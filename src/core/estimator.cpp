@@ -390,6 +390,16 @@ bool Estimator::addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std
 
 void Estimator::reset() { impl_->resetState(); }
 
+bool Estimator::restartFrameTimeline() {
+  Impl& m = *impl_;
+  if (m.initialized) return false;
+  m.pending.clear();
+  m.init.reset();
+  m.features.clear();
+  m.last_frame_t = -1e300;
+  return true;
+}
+
 bool Estimator::initialized() const { return impl_->initialized; }
 
 bool Estimator::latestImuState(ImuState* s) const {

@@ -45,6 +45,8 @@ std::string EstimatorOptions::validate() const {
   if (!pos(max_reprojection_px)) return "max_reprojection_px must be > 0";
   if (triangulation_max_iterations < 1) return "triangulation_max_iterations must be >= 1";
   if (!pos(still_max_displacement_px)) return "still_max_displacement_px must be > 0";
+  if (!(still_displacement_quantile > 0.0 && still_displacement_quantile <= 1.0))
+    return "still_displacement_quantile must be in (0, 1]";
   if (still_min_frames < 2) return "still_min_frames must be >= 2";
   if (still_min_tracked_features < 1) return "still_min_tracked_features must be >= 1";
   if (!pos(still_max_imu_gap_s)) return "still_max_imu_gap_s must be > 0";
@@ -109,7 +111,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
      << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"
-     << "  still_max_displacement_px: " << still_max_displacement_px << "  still_min_frames: " << still_min_frames
+     << "  still_max_displacement_px: " << still_max_displacement_px << "  still_displacement_quantile: " << still_displacement_quantile
+     << "  still_min_frames: " << still_min_frames
      << "  still_min_tracked_features: " << still_min_tracked_features
      << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "  still_max_window_s: " << still_max_window_s << "\n"
      << "  still_max_accel_std_m_s2: " << still_max_accel_std_m_s2

@@ -141,8 +141,15 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
       case V::kJumpBack:
         // The IMU stream usually shows the same jump first and has reset the filter already (the
         // features lag behind it by the front-end's latency, seconds of data at 5x play).
-        if (imu_check_.restarts() == imu_restarts_seen_) resetLocked("features " + r.message);
-        else NODELET_WARN("features %s", r.message.c_str());
+        // Frames of the old timeline that arrived after that reset are forgotten (queued for IMU that
+        // will never come, they would make the new frames look out of order).
+        if (imu_check_.restarts() == imu_restarts_seen_) {
+          resetLocked("features " + r.message);
+        } else if (!estimator_->restartFrameTimeline()) {
+          resetLocked("features " + r.message + " (filter initialized on stale frames)");
+        } else {
+          NODELET_WARN("features %s: frames of the old timeline forgotten", r.message.c_str());
+        }
         imu_restarts_seen_ = imu_check_.restarts();
         break;
       case V::kJumpAhead:

@@ -266,3 +266,51 @@ TEST(EstimatorInput, DetectsDivergence) {
   est.reset();
   EXPECT_FALSE(est.initialized());
 }
+
+// A bag looped: the IMU restart reset the filter, then a frame of the old loop (delayed by the
+// front-end) arrived. Without restartFrameTimeline() every frame of the new loop is refused as out
+// of order (the soak showed 34,728 of 40,315 frames lost that way); with it the filter starts.
+TEST(EstimatorInput, StaleFrameOfAnOldTimelineIsForgottenOnRestart) {
+  EstimatorOptions eo;
+  Estimator est(eo);
+  std::string w;
+  auto imuAt = [](double t) {
+    ImuSample s;
+    s.t_s = t;
+    s.accel_m_s2 = Vec3(0.0, 0.0, 9.81);
+    return s;
+  };
+  auto stillFrameAt = [](double t) {
+    FeatureFrame f;
+    f.t_s = t;
+    for (int i = 0; i < 80; ++i) {
+      FeatureObservation o;
+      o.id = static_cast<std::uint64_t>(i + 1);
+      o.px = Eigen::Vector2f(30.0f + (37 * i) % 690, 30.0f + (53 * i) % 420);
+      o.uv_norm = Eigen::Vector2d((o.px.x() - 376.0) / 460.0, (o.px.y() - 240.0) / 460.0);
+      f.features.push_back(o);
+    }
+    f.num_tracked = 80;
+    f.max_displacement_px = 0.0;
+    return f;
+  };
+  int k = 0;
+  for (; k <= 100; ++k) ASSERT_TRUE(est.addImu(imuAt(0.005 * k), &w)) << w;
+  EstimatorOutput out;
+  ASSERT_TRUE(est.addFeatures(stillFrameAt(57.3), &out, &w));  // the old loop's frame: queued
+  EXPECT_FALSE(out.frame_processed);
+  EXPECT_FALSE(est.addFeatures(stillFrameAt(0.25), &out, &w)) << "a new-loop frame is out of order";
+  ASSERT_TRUE(est.restartFrameTimeline());
+  bool initialized = false;
+  int frames = 0;
+  for (double t = 0.30; t < 3.0 && !initialized; t += 0.05, ++frames) {
+    for (; 0.005 * k <= t + 1e-9; ++k) ASSERT_TRUE(est.addImu(imuAt(0.005 * k), &w)) << w;
+    ASSERT_TRUE(est.addFeatures(stillFrameAt(t), &out, &w)) << w;
+    while (est.popOutput(&out)) {
+    }
+    initialized = est.initialized();
+  }
+  EXPECT_TRUE(initialized);
+  EXPECT_LE(frames, eo.still_min_frames + 1);
+  EXPECT_FALSE(est.restartFrameTimeline()) << "refused once initialized";
+}

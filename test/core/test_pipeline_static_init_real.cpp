@@ -1,6 +1,7 @@
 // Static initialization on the real EuRoC start, end to end: the real front-end tracks the 95 real
 // frames of V1_01_easy while the rotors vibrate, the estimator detects the still scene from those
 // tracks alone (paper Algorithm 1) and initializes from the real IMU.
+#include <algorithm>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -29,6 +30,7 @@ TEST(PipelineStaticInit, RealEurocFramesAndImu) {
   size_t next_imu = 0;
   double init_time_s = -1.0;
   EstimatorOutput at_init;
+  double max_drift_m = 0.0;  // position change since the initialization while the vehicle stands
   for (size_t i = 0; i < frames.t_s.size(); ++i) {
     const double t = frames.t_s[i];
     // The offline runner's order: all IMU up to the image time first.
@@ -47,6 +49,8 @@ TEST(PipelineStaticInit, RealEurocFramesAndImu) {
       at_init = out;
       std::printf("[figure] %s\n", out.health_message.c_str());
     }
+    if (init_time_s >= 0.0 && out.initialized && out.frame_processed)
+      max_drift_m = std::max(max_drift_m, (out.state.p_b_in_w - at_init.state.p_b_in_w).norm());
   }
   ASSERT_GE(init_time_s, 0.0) << "never initialized on the real still start";
   const Vec3 bg = at_init.state.bg_rad_s;
@@ -61,7 +65,12 @@ TEST(PipelineStaticInit, RealEurocFramesAndImu) {
   std::printf("[figure] real EuRoC: initialized %.2f s after the first frame; gyro bias (%.4f %.4f %.4f) rad/s vs "
               "ground truth (%.4f %.4f %.4f); gravity off -z by %.3f deg\n",
               init_time_s, bg.x(), bg.y(), bg.z(), reference.x(), reference.y(), reference.z(), gravity_err_deg);
-  EXPECT_LE(init_time_s, 2.0);
+  const double still_left_s = frames.t_s.back() - frames.t_s.front() - init_time_s;
+  std::printf("[figure] real EuRoC: standing-still drift %.2f mm over the remaining %.2f s\n", 1e3 * max_drift_m,
+              still_left_s);
+  // Issue 10 targets: started within 1.0 s of the first frame, <= 3 mm of drift while standing.
+  EXPECT_LE(init_time_s, 1.0);
+  EXPECT_LE(max_drift_m, 3e-3);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(bg[k], reference[k], 0.004) << "axis " << k;
   EXPECT_LT(gravity_err_deg, 0.5);
   EXPECT_TRUE(at_init.state.v_b_in_w.isZero());

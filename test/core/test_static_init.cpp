@@ -1,6 +1,8 @@
 // Static initialization (Algorithm 1) on simulated data with a known attitude and on the real
 // EuRoC V1_01 start (rotor vibration), fed with synthetic still FeatureFrames.
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -266,4 +268,126 @@ TEST(StaticInit, FirstFrameJustBeforeTheImuDoesNotBlockInitialization) {
               frames_at_init, eo.still_min_frames);
   ASSERT_GT(frames_at_init, 0) << "never initialized";
   EXPECT_LE(frames_at_init, eo.still_min_frames + 2);
+}
+
+// The still-scene test on a quantile of the tracks (issue 10): frames of 150 tracks with 0.05 px
+// of noise, fed to the detector alone.
+namespace {
+struct TrackScene {
+  std::vector<std::uint64_t> ids;
+  std::vector<Eigen::Vector2f> px;
+  std::uint64_t next_id = 1;
+  explicit TrackScene(int n) {
+    for (int i = 0; i < n; ++i) add(Eigen::Vector2f(20.0f + (37 * i) % 700, 20.0f + (53 * i) % 440));
+  }
+  void add(const Eigen::Vector2f& p) {
+    ids.push_back(next_id++);
+    px.push_back(p);
+  }
+  FeatureFrame frame(double t, std::mt19937& rng) const {
+    std::normal_distribution<float> N(0.0f, 0.05f);
+    FeatureFrame f;
+    f.t_s = t;
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      FeatureObservation o;
+      o.id = ids[i];
+      o.px = px[i] + Eigen::Vector2f(N(rng), N(rng));
+      f.features.push_back(o);
+    }
+    f.num_tracked = static_cast<int>(ids.size());
+    f.max_displacement_px = 0.1;
+    return f;
+  }
+};
+}  // namespace
+
+TEST(StillScene, AFewJumpingTracksDoNotRestartTheInterval) {
+  // Gain jitter: every frame 3 of 150 tracks jump by 2.5 px (the single largest displacement, the
+  // old test, restarted the interval every frame; 3 is 2 % of the tracks).
+  EstimatorOptions eo;
+  StaticInitializer det(eo);
+  TrackScene scene(150);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> pick(0, 149);
+  int restarts = 0;
+  for (int k = 0; k < eo.still_min_frames; ++k) {
+    FeatureFrame f = scene.frame(k * 0.05, rng);
+    for (int j = 0; j < 3; ++j) f.features[pick(rng)].px += Eigen::Vector2f(2.5f, 0.0f);
+    f.max_displacement_px = 2.5;
+    if (det.addFrame(f) != StillStatus::kStill) ++restarts;
+  }
+  EXPECT_EQ(restarts, 0);
+  EXPECT_TRUE(det.stillLongEnough()) << det.stillFrames() << " still frames";
+}
+
+TEST(StillScene, ReplacedTracksDoNotRestartTheInterval) {
+  // An exposure step loses 90 % of the tracks; the front-end detects new ones: measured from their
+  // own first frame, the new tracks keep the interval going.
+  EstimatorOptions eo;
+  StaticInitializer det(eo);
+  TrackScene scene(150);
+  std::mt19937 rng(4);
+  for (int k = 0; k < eo.still_min_frames; ++k) {
+    if (k == eo.still_min_frames / 2) {
+      TrackScene replaced(0);
+      replaced.next_id = 1000;
+      for (std::size_t i = 0; i < scene.ids.size(); ++i) {
+        if (i % 10 == 0) {
+          replaced.ids.push_back(scene.ids[i]);
+          replaced.px.push_back(scene.px[i]);
+        } else {
+          replaced.add(scene.px[i] + Eigen::Vector2f(3.0f, 1.0f));
+        }
+      }
+      scene = replaced;
+    }
+    const StillStatus st = det.addFrame(scene.frame(k * 0.05, rng));
+    // The frame of the step cannot be judged (15 tracks continued): held, not counted.
+    if (k == eo.still_min_frames / 2) EXPECT_EQ(st, StillStatus::kTooFewFeatures);
+    else EXPECT_EQ(st, StillStatus::kStill) << "frame " << k;
+  }
+  EXPECT_EQ(det.stillFrames(), eo.still_min_frames - 1);
+  EXPECT_TRUE(det.addFrame(scene.frame(eo.still_min_frames * 0.05, rng)) == StillStatus::kStill &&
+              det.stillLongEnough());
+}
+
+TEST(StillScene, MotionOfMostTracksIsMotion) {
+  EstimatorOptions eo;
+  // Frame-to-frame motion of 1.2 px on every track: moving at the second frame.
+  {
+    StaticInitializer det(eo);
+    TrackScene scene(150);
+    std::mt19937 rng(5);
+    EXPECT_EQ(det.addFrame(scene.frame(0.0, rng)), StillStatus::kStill);
+    for (auto& p : scene.px) p += Eigen::Vector2f(1.2f, 0.0f);
+    EXPECT_EQ(det.addFrame(scene.frame(0.05, rng)), StillStatus::kMoving);
+  }
+  // A slow drift (0.3 px per frame, below the per-frame threshold) is caught by the motion since
+  // the first still frame within 2 * 0.8 / 0.3 ~ 6 frames, and never reaches still_min_frames.
+  {
+    StaticInitializer det(eo);
+    TrackScene scene(150);
+    std::mt19937 rng(6);
+    int longest = 0;
+    for (int k = 0; k < 3 * eo.still_min_frames; ++k) {
+      for (auto& p : scene.px) p += Eigen::Vector2f(0.3f, 0.0f);
+      det.addFrame(scene.frame(k * 0.05, rng));
+      longest = std::max(longest, det.stillFrames());
+    }
+    EXPECT_LE(longest, 7);
+    EXPECT_FALSE(det.stillLongEnough());
+  }
+  // A few tracks moving (a person walking through a corner of the view) is not the camera moving:
+  // with 15 % of 150 tracks moving 2 px per frame the 0.8 quantile stays on the static ones.
+  {
+    StaticInitializer det(eo);
+    TrackScene scene(150);
+    std::mt19937 rng(7);
+    int moving = 0;
+    for (int k = 0; k < eo.still_min_frames; ++k) {
+      for (std::size_t i = 0; i < scene.px.size() * 15 / 100; ++i) scene.px[i] += Eigen::Vector2f(2.0f, 0.0f);
+      if (det.addFrame(scene.frame(k * 0.05, rng)) != StillStatus::kStill) ++moving;
+    }
+    EXPECT_EQ(moving, 0);
+  }
 }

@@ -94,6 +94,12 @@ class Estimator {
   // false = frame dropped (warning says why). true = processed (out->frame_processed) or queued.
   bool addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std::string* warning);
   void reset();
+  // Before initialization only: forgets the frames seen so far (queued ones and the frame clock),
+  // keeping the IMU. For a frame timeline that restarted after the IMU's (a bag looped: frames of
+  // the old loop, delayed by the front-end, arrived after the IMU restart reset the filter and
+  // would make every frame of the new loop look out of order). False (nothing done) once
+  // initialized: then only reset() can start over.
+  bool restartFrameTimeline();
   bool initialized() const;
   // Propagated to the newest IMU sample (for IMU-rate odometry), false before init.
   bool latestImuState(ImuState* s) const;

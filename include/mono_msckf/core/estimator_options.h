@@ -58,7 +58,9 @@ struct EstimatorOptions {
 
   // --- Static initialization (paper Algorithm 1) ------------------------------------------------
   double still_max_displacement_px = 0.8;       // max feature motion between frames to call it still
-  int still_min_frames = 30;                    // consecutive still frames before initializing (1.5 s at 20 Hz)
+  double still_displacement_quantile = 0.8;     // quantile of the track displacements judged (not the max:
+                                                //   a few tracks jump under gain jitter)
+  int still_min_frames = 18;                    // consecutive still frames before initializing (0.85 s at 20 Hz)
   int still_min_tracked_features = 20;          // fewer than this: cannot judge motion
   double still_max_imu_gap_s = 0.05;            // a longer IMU gap in the still interval: wait
   double still_max_window_s = 3.0;              // IMU averaged over the last <= this much of the

@@ -245,6 +245,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/triangulation_max_iterations", &e->triangulation_max_iterations);
 
   r->required("estimator/still_max_displacement_px", &e->still_max_displacement_px);
+  r->required("estimator/still_displacement_quantile", &e->still_displacement_quantile);
   r->required("estimator/still_min_frames", &e->still_min_frames);
   r->required("estimator/still_min_tracked_features", &e->still_min_tracked_features);
   r->required("estimator/still_max_imu_gap_s", &e->still_max_imu_gap_s);

@@ -16,23 +16,92 @@ const char* toString(StillStatus s) {
   return "unknown";
 }
 
+namespace {
+
+// The q-quantile of v (reordered); -1 when empty.
+double quantile(std::vector<double>* v, double q) {
+  if (v->empty()) return -1.0;
+  const std::size_t k = std::min(v->size() - 1, static_cast<std::size_t>(q * static_cast<double>(v->size())));
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(k), v->end());
+  return (*v)[k];
+}
+
+struct ImuSpread {
+  Vec3 mean_gyro = Vec3::Zero(), mean_accel = Vec3::Zero(), std_gyro = Vec3::Zero(), std_accel = Vec3::Zero();
+  int n = 0;
+};
+
+// Mean and std over s[first, last).
+ImuSpread spreadOf(const std::vector<ImuSample>& s, std::size_t first, std::size_t last) {
+  ImuSpread r;
+  r.n = static_cast<int>(last - first);
+  if (r.n <= 0) return r;
+  for (std::size_t k = first; k < last; ++k) {
+    r.mean_gyro += s[k].gyro_rad_s;
+    r.mean_accel += s[k].accel_m_s2;
+  }
+  r.mean_gyro /= r.n;
+  r.mean_accel /= r.n;
+  for (std::size_t k = first; k < last; ++k) {
+    r.std_gyro += (s[k].gyro_rad_s - r.mean_gyro).cwiseAbs2();
+    r.std_accel += (s[k].accel_m_s2 - r.mean_accel).cwiseAbs2();
+  }
+  r.std_gyro = (r.std_gyro / r.n).cwiseSqrt();
+  r.std_accel = (r.std_accel / r.n).cwiseSqrt();
+  return r;
+}
+
+}  // namespace
+
 void StaticInitializer::reset() {
   counter_ = 0;
+  held_ = 0;
   start_t_ = 0.0;
   last_t_ = -1e300;
+  last_step_px_ = -1.0;
   start_px_.clear();
+  prev_px_.clear();
 }
 
 void StaticInitializer::restart(const FeatureFrame& f) {
   counter_ = 1;
+  held_ = 0;
   start_t_ = f.t_s;
   start_px_.clear();
   for (const auto& o : f.features) start_px_[o.id] = o.px;
 }
 
+void StaticInitializer::displacements(const FeatureFrame& f, double* step_px, double* total_px, int* common) {
+  std::vector<double> step, total;
+  step.reserve(f.features.size());
+  total.reserve(f.features.size());
+  std::unordered_map<std::uint64_t, Eigen::Vector2f> start, prev;
+  for (const auto& o : f.features) {
+    prev[o.id] = o.px;
+    const auto p = prev_px_.find(o.id);
+    if (p != prev_px_.end()) step.push_back((o.px - p->second).norm());
+    const auto s0 = start_px_.find(o.id);
+    if (s0 != start_px_.end()) {
+      total.push_back((o.px - s0->second).norm());
+      start[o.id] = s0->second;
+    } else {
+      start[o.id] = o.px;  // born inside the interval: measured from here on
+    }
+  }
+  *common = static_cast<int>(step.size());
+  *step_px = quantile(&step, opt_.still_displacement_quantile);
+  *total_px = quantile(&total, opt_.still_displacement_quantile);
+  start_px_.swap(start);  // only live tracks are kept: bounded by the features per frame
+  prev_px_.swap(prev);
+}
+
 StillStatus StaticInitializer::addFrame(const FeatureFrame& f) {
   if (!std::isfinite(f.t_s) || !(f.t_s > last_t_)) return StillStatus::kBadFrame;
   last_t_ = f.t_s;
+  double step = -1.0, total = -1.0;
+  int common = 0;
+  displacements(f, &step, &total, &common);
+  last_step_px_ = step;
   if (static_cast<int>(f.features.size()) < opt_.still_min_tracked_features) {
     counter_ = 0;
     start_px_.clear();
@@ -42,26 +111,18 @@ StillStatus StaticInitializer::addFrame(const FeatureFrame& f) {
     restart(f);
     return StillStatus::kStill;
   }
-  if (f.num_tracked < opt_.still_min_tracked_features || f.max_displacement_px < 0.0) {
-    restart(f);
+  if (common < opt_.still_min_tracked_features) {
+    // Most tracks replaced at once (an exposure step): this frame cannot be judged; hold the
+    // interval without counting it, for at most kMaxHeldFrames in a row.
+    if (++held_ > kMaxHeldFrames) restart(f);
     return StillStatus::kTooFewFeatures;
   }
-  // Frame-to-frame motion (front-end figure) and, as in Algorithm 1, motion since the first still
-  // frame (a slow drift stays below the per-frame threshold but not below this one).
-  double total = 0.0;
-  int common = 0;
-  for (const auto& o : f.features) {
-    auto it = start_px_.find(o.id);
-    if (it == start_px_.end()) continue;
-    total = std::max(total, static_cast<double>((o.px - it->second).norm()));
-    ++common;
-  }
-  const bool moved = f.max_displacement_px > opt_.still_max_displacement_px ||
-                     total > 2.0 * opt_.still_max_displacement_px ||
-                     common < opt_.still_min_tracked_features;
-  if (moved) {
+  held_ = 0;
+  // Frame-to-frame motion and, as in Algorithm 1, motion since the first still frame (a slow drift
+  // stays below the per-frame threshold but not below this one).
+  if (step > opt_.still_max_displacement_px || total > 2.0 * opt_.still_max_displacement_px) {
     restart(f);
-    return common < opt_.still_min_tracked_features ? StillStatus::kTooFewFeatures : StillStatus::kMoving;
+    return StillStatus::kMoving;
   }
   ++counter_;
   return StillStatus::kStill;
@@ -92,20 +153,9 @@ bool StaticInitializer::initialize(const ImuBuffer& imu, double t_end_s, StaticI
   }
   // Mean and std over the stored samples inside (the interpolated ends would double-count).
   const std::size_t first = s.size() > 2 ? 1 : 0, last = s.size() > 2 ? s.size() - 1 : s.size();
-  const double n = static_cast<double>(last - first);
-  Vec3 mg = Vec3::Zero(), ma = Vec3::Zero(), sg = Vec3::Zero(), sa = Vec3::Zero();
-  for (std::size_t k = first; k < last; ++k) {
-    mg += s[k].gyro_rad_s;
-    ma += s[k].accel_m_s2;
-  }
-  mg /= n;
-  ma /= n;
-  for (std::size_t k = first; k < last; ++k) {
-    sg += (s[k].gyro_rad_s - mg).cwiseAbs2();
-    sa += (s[k].accel_m_s2 - ma).cwiseAbs2();
-  }
-  sg = (sg / n).cwiseSqrt();
-  sa = (sa / n).cwiseSqrt();
+  const ImuSpread spread = spreadOf(s, first, last);
+  const double n = spread.n;
+  const Vec3 &mg = spread.mean_gyro, &ma = spread.mean_accel, &sg = spread.std_gyro, &sa = spread.std_accel;
   if (sa.maxCoeff() > opt_.still_max_accel_std_m_s2 || sg.maxCoeff() > opt_.still_max_gyro_std_rad_s) {
     if (why) *why = "IMU not still over the interval (accel/gyro std beyond still_max_*_std)";
     return false;

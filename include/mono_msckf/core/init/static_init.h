@@ -1,9 +1,17 @@
-// Static initialization (paper 6.2, Algorithm 1): detect a still scene from the tracks alone,
-// then initialize the IMU state from the IMU samples of that still interval:
+// Static initialization (paper 6.2, Algorithm 1): detect a still scene from the tracks, confirmed
+// by the IMU, then initialize the IMU state from the IMU samples of that still interval:
 //   b_g = mean gyro;  R_w_b = FromTwoVectors(mean accel, +z) (yaw free);  v = p = 0;  b_a = 0.
 // The mean over the whole interval (>= 1 s at 200 Hz) averages rotor vibration away (0.5 m/s^2
 // std -> ~0.035 m/s^2 on the mean, 0.2 deg of tilt); the vibration level is checked against a
 // limit so a platform carried by hand (moving, not vibrating) is not taken as still.
+// Still-scene test (issue 10): a high quantile (still_displacement_quantile) of the per-track
+// displacements, frame to frame and since the track's first still frame, not the single largest:
+// under gain jitter or an exposure step a few of ~150 tracks jump by a pixel while the scene stands.
+// A track born inside the interval (tracks replaced after a gain step) is measured from its own
+// first frame, so replacing tracks does not restart the interval; a frame where most tracks were
+// replaced at once cannot be judged and holds the interval (at most two in a row). The IMU confirms over the whole
+// interval (initialize()): its spread over a single 50 ms frame interval is no test, the real
+// EuRoC rotors alone reach 0.15 rad/s of gyro std there (0.04 over the 4.7 s).
 #pragma once
 
 #include <string>
@@ -38,6 +46,8 @@ class StaticInitializer {
 
   // Feeds a frame to the still-scene detector.
   StillStatus addFrame(const FeatureFrame& f);
+  // Displacement quantile of the last frame (frame to frame) [px]; negative when not judged.
+  double lastDisplacementPx() const { return last_step_px_; }
   // Consecutive still frames so far (Algorithm 1's counter).
   int stillFrames() const { return counter_; }
   bool stillLongEnough() const { return counter_ >= opt_.still_min_frames; }
@@ -52,12 +62,19 @@ class StaticInitializer {
 
  private:
   void restart(const FeatureFrame& f);
+  // Quantiles of the per-track displacements to the previous frame and to each track's first
+  // still frame; *common = tracks seen in the previous frame. Updates the stored positions.
+  void displacements(const FeatureFrame& f, double* step_px, double* total_px, int* common);
 
   EstimatorOptions opt_;
+  static constexpr int kMaxHeldFrames = 2;
   int counter_ = 0;
+  int held_ = 0;  // consecutive frames with too few continued tracks to judge
   double start_t_ = 0.0;
   double last_t_ = -1e300;
-  std::unordered_map<std::uint64_t, Eigen::Vector2f> start_px_;  // pix_prev of Algorithm 1
+  double last_step_px_ = -1.0;
+  std::unordered_map<std::uint64_t, Eigen::Vector2f> start_px_;  // pix_prev of Algorithm 1 (per track)
+  std::unordered_map<std::uint64_t, Eigen::Vector2f> prev_px_;   // previous frame's positions
 };
 
 }  // namespace mono_msckf
