@@ -49,12 +49,44 @@ def parse_args(argv):
                    help="exposure time for motion blur (0 = off; costs 5 renders per frame)")
     p.add_argument("--brightness-var", type=float, default=0.0,
                    help="relative amplitude of slow global brightness changes (e.g. 0.1)")
+    p.add_argument("--gain-jitter", type=float, default=0.0,
+                   help="per-frame relative std of the image gain (auto-exposure flicker, e.g. 0.03)")
+    p.add_argument("--gain-steps", type=float, default=0.0,
+                   help="largest relative exposure step (e.g. 0.25): the gain jumps to a new level "
+                        "every 1.5-4 s, the first step within the first second")
+    p.add_argument("--hard", action="store_true",
+                   help="a hard camera: rotor vibration always, 5 ms motion blur, gain jitter 0.03 and "
+                        "exposure steps up to 0.25 (explicit options given as well win)")
     p.add_argument("--texture-size", type=int, default=2048, choices=(256, 512, 1024, 2048),
                    help="texture tile size in texels (smaller: faster start, coarser detail)")
     p.add_argument("--knot-spacing", type=float, default=0.1, help="trajectory spline knot spacing (s)")
     p.add_argument("--no-bag", action="store_true", help="write the ASL folder only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.hard:
+        explicit = set(a.split("=")[0] for a in (argv or []) if a.startswith("--"))
+        for key, value in (("vibration", "all"), ("motion_blur_ms", 5.0), ("gain_jitter", 0.03),
+                           ("gain_steps", 0.25)):
+            if "--" + key.replace("_", "-") not in explicit:
+                setattr(args, key, value)
+    return args
+
+
+def gain_sequence(t_cam, brightness_var, jitter, steps, rng):
+    """Image gain per frame: slow brightness changes, exposure steps held between random times,
+    per-frame jitter. A gain of 1 is the scene as textured."""
+    phase = rng.uniform(0, 2 * np.pi)
+    gain = 1.0 + brightness_var * np.sin(2 * np.pi * t_cam / 9.0 + phase) * np.sin(2 * np.pi * t_cam / 23.0)
+    if steps > 0:
+        level = np.ones_like(t_cam)
+        t_next = rng.uniform(0.2, 1.0)
+        while t_next < t_cam[-1]:
+            level[t_cam >= t_next] = 1.0 + rng.uniform(-steps, steps)
+            t_next += rng.uniform(1.5, 4.0)
+        gain = gain * level
+    if jitter > 0:
+        gain = gain * (1.0 + jitter * rng.standard_normal(t_cam.shape))
+    return np.clip(gain, 0.05, None)
 
 
 def camera_pose(traj, camera, t):
@@ -115,7 +147,11 @@ def run(args):
 
     blur_s = max(0.0, args.motion_blur_ms) * 1e-3
     n_sub = 5 if blur_s > 0 else 1
-    phase = np.random.default_rng([args.seed, 4]).uniform(0, 2 * np.pi)
+    for name in ("gain_jitter", "gain_steps", "brightness_var"):
+        if not getattr(args, name) >= 0:
+            raise InputError(None, None, f"--{name.replace('_', '-')} must be >= 0")
+    gains = gain_sequence(t_cam, args.brightness_var, args.gain_jitter, args.gain_steps,
+                          np.random.default_rng([args.seed, 4]))
     png_params = [cv2.IMWRITE_PNG_COMPRESSION, 1,
                   cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]  # 2.5x faster, smaller
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=2)
@@ -131,8 +167,7 @@ def run(args):
         sub_t = tj + (np.linspace(-0.5, 0.5, n_sub) * blur_s if n_sub > 1 else np.zeros(1))
         sub_t = np.clip(sub_t, traj.t_begin_s, traj.t_end_s)
         Rwc, pwc = camera_pose(traj, camera, sub_t)
-        gain = 1.0 + args.brightness_var * np.sin(2 * np.pi * tj / 9.0 + phase) \
-            * np.sin(2 * np.pi * tj / 23.0)
+        gain = float(gains[j])
         seed_j = (args.seed * 1_000_003 + j) * 2654435761 + 1
         if n_sub == 1:
             img = renderer.render(Rwc[0], pwc[0], gain=gain, noise_seed=seed_j)
@@ -169,6 +204,8 @@ def run(args):
         "render_fps": n_cam / max(render_s, 1e-9),
         "fit_rms_pos_m": info["fit_rms_pos_m"], "fit_rms_rot_deg": info["fit_rms_rot_deg"],
         "imu_noise": imu_opts.noise, "vibration": args.vibration if imu_opts.noise else "off",
+        "motion_blur_ms": args.motion_blur_ms, "gain_jitter": args.gain_jitter, "gain_steps": args.gain_steps,
+        "gain_min": float(gains.min()), "gain_max": float(gains.max()),
         "wall_time_s": time.time() - t_start}
     with open(os.path.join(args.out, "simulation.json"), "w") as f:
         json.dump(summary, f, indent=2)
