@@ -93,6 +93,8 @@ Mat3 expSO3(const Vec3& phi);
 Vec3 logSO3(const Mat3& R);
 // Left Jacobian of SO(3): Exp(phi + d) ~= Exp(Jl(phi) d) Exp(phi).
 Mat3 leftJacobianSO3(const Vec3& phi);
+// Right Jacobian of SO(3): Exp(phi + d) ~= Exp(phi) Exp(Jr(phi) d); Jr(phi) = Jl(-phi).
+inline Mat3 rightJacobianSO3(const Vec3& phi) { return leftJacobianSO3(-phi); }
 // Re-orthonormalizes a nearly orthonormal matrix (nearest rotation, via quaternion).
 Mat3 normalizeRotation(const Mat3& R);
 
