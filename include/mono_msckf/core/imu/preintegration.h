@@ -10,7 +10,8 @@
 // dtheta a RIGHT perturbation: true dR = dR * Exp(dtheta) (the report's convention; the filter's
 // world-frame error lives in imu_types.h and is not used here).
 // Integration: midpoint (mean of consecutive samples) over each interval; noise from the
-// continuous densities of ImuNoise (discrete std = density / sqrt(dt)).
+// continuous densities of ImuNoise (discrete std = density / sqrt(dt)), taken as white over time:
+// the measurement covariance grows as density^2 per second whatever the sample spacing.
 #pragma once
 
 #include <vector>
@@ -60,7 +61,8 @@ class ImuPreintegration {
   // Re-integrates the stored samples with new linearization biases (for a large bias change).
   void repropagate(const Vec3& bg_lin, const Vec3& ba_lin);
 
-  // Prediction of the state at t_j from the state at t_i and gravity (the residual's model).
+  // Prediction of the state at t_j from the state at t_i and gravity (the residual's model). The
+  // biases of s_i enter through the first-order corrections and are carried to s_j unchanged.
   void predict(const ImuState& s_i, const Vec3& gravity_in_w, ImuState* s_j) const;
 
  private:
