@@ -1,0 +1,106 @@
+// Dynamic initialization (initialization from motion, issue 10): when the vehicle does not start
+// still, the IMU state is recovered from a ~1.5 s window of feature tracks and IMU samples:
+//   keyframes -> up-to-scale SfM (init/sfm.h) -> gyroscope bias, velocities, gravity, scale
+//   (init/vi_alignment.h) -> world frame (z up, yaw free, origin at the last keyframe) ->
+//   tightly-coupled window optimization (init/window_optimizer.h) -> checks -> handover.
+// The handed-over state is at the LAST frame of the window, with a 15x15 covariance in the
+// filter's error order [dtheta (world), dv, dp, dbg, dba]: the window's marginal information,
+// multiplied by covariance_inflation (linearization, unmodelled SfM errors) plus std floors (the
+// window sees 1-2 s: it must not hand over more certainty than the filter can hold); yaw and
+// position are the gauge (the world frame is defined at that frame): their std are
+// yaw_std_rad and position_std_m, with the yaw-velocity correlation the window implies.
+// Weak solutions are refused with a reason: "dynamic init: parallax 0.4° < 2°".
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/imu/imu_buffer.h"
+#include "mono_msckf/core/imu/imu_types.h"
+#include "mono_msckf/core/init/sfm.h"
+#include "mono_msckf/core/init/vi_alignment.h"
+#include "mono_msckf/core/init/window_optimizer.h"
+
+namespace mono_msckf {
+
+struct DynamicInitOptions {
+  // Window and keyframes.
+  double window_duration_s = 1.5;    // frames older than this before the last frame are ignored
+  double min_window_s = 1.0;         // the keyframes must span at least this
+  double min_keyframe_dt_s = 0.1;    // keyframe spacing (a 20 Hz camera gives 10 Hz keyframes)
+  int max_keyframes = 20;
+  // Vision.
+  double focal_px = 460.0;           // nominal focal length: pixel thresholds -> normalized units
+  double pixel_noise_px = 1.0;
+  double min_parallax_deg = 1.0;     // rotation-compensated, of the SfM reference pair
+  int min_tracks = 20;               // shared by the SfM reference pair
+  int min_landmarks = 30;            // triangulated in the window
+  double ransac_threshold_px = 3.0;  // ~3 pixel sigmas
+  double max_reproj_rms_px = 2.0;    // after the window optimization
+  // IMU and alignment.
+  ImuNoise imu_noise;
+  double gravity_norm_m_s2 = 9.81;
+  double gravity_norm_tolerance_m_s2 = 0.8;
+  double max_scale_rel_std = 0.08;
+  double max_rotation_residual_deg = 1.0;
+  double max_imu_chi2_per_dof = 10.0;   // whitened pre-integration residuals after optimization
+  // Window optimization.
+  int max_iterations = 15;
+  double bg_prior_std_rad_s = 0.01;
+  double ba_prior_std_m_s2 = 0.1;
+  // Handover.
+  double yaw_std_rad = 0.1;             // unobservable: the world yaw is chosen here
+  double position_std_m = 1e-4;         // the origin is put at the last frame
+  double covariance_inflation = 2.0;    // variance multiplier on the window's marginal
+  double min_roll_pitch_std_rad = 0.0035;   // floors added (as variances) after inflation
+  double min_vel_std_m_s = 0.02;
+  double min_bg_std_rad_s = 5e-4;
+  double min_ba_std_m_s2 = 0.02;
+
+  // Empty when valid, otherwise names the offending field.
+  std::string validate() const;
+};
+
+struct DynamicInitResult {
+  ImuState state;                       // at the last frame of the window
+  Mat15 P = Mat15::Zero();              // [dtheta (world), dv, dp, dbg, dba]
+  std::vector<ImuState> window_states;  // per keyframe, same world frame (last one == state)
+  double scale = 0.0;                   // metres per SfM unit (linear alignment)
+  double scale_rel_std = 0.0;
+  Vec3 gravity_before_alignment = Vec3::Zero();  // unconstrained estimate, SfM frame (m/s^2)
+  double gravity_norm_before_alignment = 0.0;
+  double parallax_deg = 0.0;
+  int keyframes = 0;
+  int landmarks = 0;
+  double sfm_reproj_rms_px = 0.0;
+  double reproj_rms_px = 0.0;           // after the window optimization
+  double reproj_max_px = 0.0;
+  double imu_chi2_per_dof = 0.0;
+  double rotation_residual_deg = 0.0;   // camera vs gyro, after the gyro-bias fit
+  int optimizer_iterations = 0;
+};
+
+class DynamicInitializer {
+ public:
+  DynamicInitializer(const DynamicInitOptions& opt, const Extrinsics& extrinsics);
+  const DynamicInitOptions& options() const { return opt_; }
+  // Options valid (checked at construction); tryInitialize refuses otherwise.
+  bool ok() const { return options_error_.empty(); }
+
+  // window: the recent feature frames, oldest first; imu must cover them. On success out holds
+  // the state at window.back().t_s; on refusal why says which check failed and by how much.
+  bool tryInitialize(const std::vector<FeatureFrame>& window, const ImuBuffer& imu, DynamicInitResult* out,
+                     std::string* why) const;
+
+ private:
+  std::vector<FeatureFrame> selectKeyframes(const std::vector<FeatureFrame>& window) const;
+  Mat15 handoverCovariance(const Mat15& P_window) const;
+
+  DynamicInitOptions opt_;
+  Extrinsics ex_;
+  std::string options_error_;
+};
+
+}  // namespace mono_msckf

@@ -1,0 +1,226 @@
+#include "mono_msckf/core/init/dynamic_init.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Geometry>
+
+#include "mono_msckf/core/imu/preintegration.h"
+
+namespace mono_msckf {
+
+namespace {
+
+std::string fmt(const char* f, double a, double b) {
+  char buf[200];
+  std::snprintf(buf, sizeof(buf), f, a, b);
+  return buf;
+}
+
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+}  // namespace
+
+std::string DynamicInitOptions::validate() const {
+  if (!positive(window_duration_s)) return "window_duration_s";
+  if (!positive(min_window_s) || min_window_s > window_duration_s) return "min_window_s";
+  if (!(min_keyframe_dt_s >= 0.0) || min_keyframe_dt_s * 3 > window_duration_s) return "min_keyframe_dt_s";
+  if (max_keyframes < 3) return "max_keyframes";
+  if (!positive(focal_px)) return "focal_px";
+  if (!positive(pixel_noise_px)) return "pixel_noise_px";
+  if (!(min_parallax_deg >= 0.0) || min_parallax_deg > 45.0) return "min_parallax_deg";
+  if (min_tracks < 8) return "min_tracks";  // the essential matrix needs 5, RANSAC more
+  if (min_landmarks < 8) return "min_landmarks";
+  if (!positive(ransac_threshold_px)) return "ransac_threshold_px";
+  if (!positive(max_reproj_rms_px)) return "max_reproj_rms_px";
+  const std::string n = imu_noise.validate();
+  if (!n.empty()) return "imu_noise." + n;
+  if (!positive(gravity_norm_m_s2)) return "gravity_norm_m_s2";
+  if (!positive(gravity_norm_tolerance_m_s2) || gravity_norm_tolerance_m_s2 >= gravity_norm_m_s2)
+    return "gravity_norm_tolerance_m_s2";
+  if (!positive(max_scale_rel_std) || max_scale_rel_std >= 1.0) return "max_scale_rel_std";
+  if (!positive(max_rotation_residual_deg)) return "max_rotation_residual_deg";
+  if (!positive(max_imu_chi2_per_dof)) return "max_imu_chi2_per_dof";
+  if (max_iterations < 1) return "max_iterations";
+  if (!positive(bg_prior_std_rad_s)) return "bg_prior_std_rad_s";
+  if (!positive(ba_prior_std_m_s2)) return "ba_prior_std_m_s2";
+  if (!positive(yaw_std_rad)) return "yaw_std_rad";
+  if (!positive(position_std_m)) return "position_std_m";
+  if (!(covariance_inflation >= 1.0) || !std::isfinite(covariance_inflation)) return "covariance_inflation";
+  if (!(min_roll_pitch_std_rad >= 0.0)) return "min_roll_pitch_std_rad";
+  if (!(min_vel_std_m_s >= 0.0)) return "min_vel_std_m_s";
+  if (!(min_bg_std_rad_s >= 0.0)) return "min_bg_std_rad_s";
+  if (!(min_ba_std_m_s2 >= 0.0)) return "min_ba_std_m_s2";
+  return "";
+}
+
+DynamicInitializer::DynamicInitializer(const DynamicInitOptions& opt, const Extrinsics& extrinsics)
+    : opt_(opt), ex_(extrinsics), options_error_(opt.validate()) {}
+
+std::vector<FeatureFrame> DynamicInitializer::selectKeyframes(const std::vector<FeatureFrame>& window) const {
+  // Walk back from the newest frame (the handover time): keep a frame when it is at least
+  // min_keyframe_dt_s older than the last kept one, within the window duration.
+  std::vector<FeatureFrame> kfs;
+  if (window.empty()) return kfs;
+  const double t_last = window.back().t_s;
+  for (int i = static_cast<int>(window.size()) - 1; i >= 0; --i) {
+    const FeatureFrame& f = window[i];
+    if (t_last - f.t_s > opt_.window_duration_s + 1e-9) break;
+    if (static_cast<int>(kfs.size()) >= opt_.max_keyframes) break;
+    if (!kfs.empty() && kfs.back().t_s - f.t_s < opt_.min_keyframe_dt_s - 1e-9) continue;
+    if (!kfs.empty() && !(f.t_s < kfs.back().t_s)) continue;  // time must decrease going back
+    kfs.push_back(f);
+  }
+  std::reverse(kfs.begin(), kfs.end());
+  return kfs;
+}
+
+Mat15 DynamicInitializer::handoverCovariance(const Mat15& P_window) const {
+  // The window's marginal is optimistic (linearized, SfM and time-sync errors unmodelled):
+  // inflate it, then add floors so that 1-2 s of data never claims more than that.
+  Mat15 P = opt_.covariance_inflation * P_window;
+  Vec15 floor_var = Vec15::Zero();
+  floor_var.segment<2>(kErrTheta).setConstant(opt_.min_roll_pitch_std_rad * opt_.min_roll_pitch_std_rad);
+  floor_var.segment<3>(kErrVel).setConstant(opt_.min_vel_std_m_s * opt_.min_vel_std_m_s);
+  floor_var.segment<3>(kErrBg).setConstant(opt_.min_bg_std_rad_s * opt_.min_bg_std_rad_s);
+  floor_var.segment<3>(kErrBa).setConstant(opt_.min_ba_std_m_s2 * opt_.min_ba_std_m_s2);
+  P.diagonal() += floor_var;
+  return 0.5 * (P + P.transpose());
+}
+
+bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, const ImuBuffer& imu,
+                                       DynamicInitResult* out, std::string* why) const {
+  std::string tmp;
+  std::string* w = why ? why : &tmp;
+  if (!ok()) {
+    *w = "dynamic init: invalid option " + options_error_;
+    return false;
+  }
+  *out = DynamicInitResult();
+
+  // Keyframes and IMU coverage.
+  const std::vector<FeatureFrame> kfs = selectKeyframes(window);
+  const int n = static_cast<int>(kfs.size());
+  if (n < 3 || kfs.back().t_s - kfs.front().t_s < opt_.min_window_s - 1e-9) {
+    const double span = n ? kfs.back().t_s - kfs.front().t_s : 0.0;
+    *w = fmt("dynamic init: window %.2f s < %.2f s", span, opt_.min_window_s);
+    return false;
+  }
+  if (imu.empty() || imu.front().t_s > kfs.front().t_s || imu.back().t_s < kfs.back().t_s) {
+    *w = fmt("dynamic init: IMU does not cover [%.3f, %.3f] s", kfs.front().t_s, kfs.back().t_s);
+    return false;
+  }
+  out->keyframes = n;
+
+  // 1. Up-to-scale SfM.
+  init::SfmOptions so;
+  so.focal_px = opt_.focal_px;
+  so.pixel_noise_px = opt_.pixel_noise_px;
+  so.min_parallax_deg = opt_.min_parallax_deg;
+  so.min_tracks = opt_.min_tracks;
+  so.ransac_threshold_px = opt_.ransac_threshold_px;
+  init::SfmResult sfm;
+  if (!init::solveSfm(kfs, so, &sfm, w)) return false;
+  out->parallax_deg = sfm.parallax_deg;
+  out->sfm_reproj_rms_px = sfm.reproj_rms_px;
+  out->landmarks = static_cast<int>(sfm.landmarks.size());
+  if (out->landmarks < opt_.min_landmarks) {
+    *w = "dynamic init: landmarks " + std::to_string(out->landmarks) + " < " + std::to_string(opt_.min_landmarks);
+    return false;
+  }
+  if (sfm.reproj_rms_px > opt_.max_reproj_rms_px) {
+    *w = fmt("dynamic init: SfM reprojection rms %.2f px > %.2f px", sfm.reproj_rms_px, opt_.max_reproj_rms_px);
+    return false;
+  }
+
+  // 2. Pre-integration between keyframes (biases zero until estimated).
+  std::vector<ImuPreintegration> pre;
+  for (int k = 0; k + 1 < n; ++k) {
+    pre.emplace_back(opt_.imu_noise, Vec3::Zero(), Vec3::Zero());
+    if (!ImuPreintegration::fromBuffer(imu, kfs[k].t_s, kfs[k + 1].t_s, opt_.imu_noise, Vec3::Zero(), Vec3::Zero(),
+                                       &pre.back())) {
+      *w = fmt("dynamic init: IMU pre-integration failed over [%.3f, %.3f] s", kfs[k].t_s, kfs[k + 1].t_s);
+      return false;
+    }
+  }
+
+  // 3. Gyro bias, velocities, gravity, scale (frame v = SfM reference camera).
+  const Mat3 R_b_c = ex_.q_b_c.toRotationMatrix();
+  std::vector<Mat3> R_v_b(n);
+  std::vector<Vec3> pc(n);
+  for (int k = 0; k < n; ++k) {
+    R_v_b[k] = sfm.cams[k].R_w_c * R_b_c.transpose();
+    pc[k] = sfm.cams[k].p_c_in_w;
+  }
+  init::AlignmentOptions ao;
+  ao.gravity_norm_m_s2 = opt_.gravity_norm_m_s2;
+  ao.gravity_norm_tolerance_m_s2 = opt_.gravity_norm_tolerance_m_s2;
+  ao.max_scale_rel_std = opt_.max_scale_rel_std;
+  ao.max_rotation_residual_deg = opt_.max_rotation_residual_deg;
+  init::AlignmentResult al;
+  if (!init::estimateGyroBias(R_v_b, &pre, ao, &al, w)) return false;
+  out->rotation_residual_deg = al.rotation_residual_deg;
+  const bool aligned = init::alignVelocityGravityScale(R_v_b, pc, ex_.p_c_in_b, pre, ao, &al, w);
+  out->gravity_before_alignment = al.g_in_v_unconstrained;
+  out->gravity_norm_before_alignment = al.g_in_v_unconstrained.norm();
+  out->scale = al.scale;
+  out->scale_rel_std = al.scale_rel_std;
+  if (!aligned) return false;
+
+  // 4. World frame: gravity along -z, yaw as it comes (the smallest rotation), origin at the last
+  //    keyframe's body.
+  const Vec3 g_w(0.0, 0.0, -opt_.gravity_norm_m_s2);
+  const Mat3 R_w_v = Eigen::Quaterniond::FromTwoVectors(al.g_in_v, g_w).toRotationMatrix();
+  std::vector<ImuState> states(n);
+  for (int k = 0; k < n; ++k) {
+    ImuState& s = states[k];
+    s.t_s = kfs[k].t_s;
+    s.q_w_b = Quaternion::fromRotationMatrix(R_w_v * R_v_b[k]);
+    s.p_b_in_w = R_w_v * (al.scale * pc[k] - R_v_b[k] * ex_.p_c_in_b);
+    s.v_b_in_w = R_w_v * al.v_b_in_v[k];
+    s.bg_rad_s = al.bg_rad_s;
+  }
+  const Vec3 origin = states.back().p_b_in_w;
+  for (ImuState& s : states) s.p_b_in_w -= origin;
+  std::vector<init::SfmLandmark> lms = sfm.landmarks;
+  for (init::SfmLandmark& l : lms) l.rho /= al.scale;
+
+  // 5. Tightly-coupled window optimization.
+  init::WindowOptimizerOptions wo;
+  wo.focal_px = opt_.focal_px;
+  wo.pixel_noise_px = opt_.pixel_noise_px;
+  wo.max_iterations = opt_.max_iterations;
+  wo.gravity_in_w = g_w;
+  wo.gauge_yaw_std_rad = opt_.yaw_std_rad;
+  wo.gauge_pos_std_m = opt_.position_std_m;
+  wo.bg_prior_std_rad_s = opt_.bg_prior_std_rad_s;
+  wo.ba_prior_std_m_s2 = opt_.ba_prior_std_m_s2;
+  init::WindowOptimizerResult wr;
+  if (!init::optimizeWindow(ex_, pre, wo, &states, &lms, &wr, w)) return false;
+  out->reproj_rms_px = wr.reproj_rms_px;
+  out->reproj_max_px = wr.reproj_max_px;
+  out->imu_chi2_per_dof = wr.imu_chi2_per_dof;
+  out->optimizer_iterations = wr.lm.iterations;
+  if (!states.back().allFinite()) {
+    *w = "dynamic init: window optimization diverged";
+    return false;
+  }
+  if (wr.reproj_rms_px > opt_.max_reproj_rms_px) {
+    *w = fmt("dynamic init: reprojection rms %.2f px > %.2f px", wr.reproj_rms_px, opt_.max_reproj_rms_px);
+    return false;
+  }
+  if (wr.imu_chi2_per_dof > opt_.max_imu_chi2_per_dof) {
+    *w = fmt("dynamic init: IMU residual chi2/dof %.1f > %.1f", wr.imu_chi2_per_dof, opt_.max_imu_chi2_per_dof);
+    return false;
+  }
+
+  // 6. Handover.
+  out->window_states = states;
+  out->state = states.back();
+  out->P = handoverCovariance(wr.P_last);
+  w->clear();
+  return true;
+}
+
+}  // namespace mono_msckf
