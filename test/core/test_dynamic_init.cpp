@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "mono_msckf/core/imu/imu_buffer.h"
+#include "mono_msckf/core/init/dynamic_init.h"
 #include "mono_msckf/core/init/sfm.h"
 #include "support/feature_sim.h"
 
@@ -121,4 +123,189 @@ TEST(DynamicInitReprojection, AnalyticJacobiansMatchNumeric) {
     num << logSO3(c1.R_w_c * c0.R_w_c.transpose()) / h, (c1.p_c_in_w - c0.p_c_in_w) / h;
     EXPECT_LT((num - M.col(c)).norm(), 1e-5) << "body column " << c;
   }
+}
+
+namespace {
+
+// A flying start with some manoeuvring (~1-2 m/s^2): the simulator's default trajectory
+// accelerates by ~0.3 m/s^2, too little to observe the scale in 1.5 s (see the refusal test).
+void livelyFlight(FeatureSimOptions* so) {
+  so->trajectory.amplitude_m = Vec3(1.0, 0.8, 0.4);
+  so->trajectory.omega_rad_s = Vec3(1.2, 1.5, 1.8);
+}
+
+struct Outcome {
+  bool ok = false;
+  std::string why;
+  DynamicInitResult r;
+  double scale_err = 0.0;      // relative, travelled distance over the window
+  double grav_err_deg = 0.0;   // gravity direction in the last body frame
+  double vel_err = 0.0;        // m/s, after aligning yaw
+  double bg_err = 0.0;         // rad/s
+  double ba_err = 0.0;         // m/s^2
+  double nees = 0.0;           // roll, pitch, velocity, gyro bias, accelerometer bias (11 dof)
+};
+
+// Runs the initializer on the frames of [t_end - window, t_end] and compares with the truth,
+// after removing the yaw the initializer is free to choose.
+Outcome runAt(const SimData& d, double t_end, const DynamicInitOptions& opt) {
+  ImuBuffer imu(200000);
+  for (const ImuSample& s : d.imu)
+    if (s.t_s <= t_end + 0.1) imu.push(s);
+  std::vector<FeatureFrame> window;
+  for (const FeatureFrame& f : d.frames)
+    if (f.t_s <= t_end && f.t_s >= t_end - opt.window_duration_s - 0.1) window.push_back(f);
+  Outcome o;
+  DynamicInitializer init(opt, d.extrinsics);
+  o.ok = init.tryInitialize(window, imu, &o.r, &o.why);
+  if (!o.ok) return o;
+  const ImuState truth = truthAt(d, o.r.state.t_s);
+  const Mat3 R_est = o.r.state.q_w_b.toRotationMatrix(), R_true = truth.q_w_b.toRotationMatrix();
+  const Mat3 dR = R_est * R_true.transpose();
+  const double yaw = std::atan2(dR(1, 0), dR(0, 0));
+  const Mat3 Rz = expSO3(Vec3(0.0, 0.0, yaw));
+  const Vec3 dtheta = logSO3(R_est * (Rz * R_true).transpose());
+  const Vec3 dv = o.r.state.v_b_in_w - Rz * truth.v_b_in_w;
+  const Vec3 dbg = o.r.state.bg_rad_s - truth.bg_rad_s;
+  const Vec3 dba = o.r.state.ba_m_s2 - truth.ba_m_s2;
+  o.grav_err_deg = deg(std::acos(std::min(1.0, (R_est.transpose() * Vec3(0, 0, -1)).dot(R_true.transpose() * Vec3(0, 0, -1)))));
+  o.vel_err = dv.norm();
+  o.bg_err = dbg.norm();
+  o.ba_err = dba.norm();
+  const ImuState first_true = truthAt(d, o.r.window_states.front().t_s);
+  const double dist_est = (o.r.window_states.back().p_b_in_w - o.r.window_states.front().p_b_in_w).norm();
+  const double dist_true = (truth.p_b_in_w - first_true.p_b_in_w).norm();
+  o.scale_err = std::abs(dist_est / dist_true - 1.0);
+  const int idx[11] = {0, 1, 3, 4, 5, 9, 10, 11, 12, 13, 14};
+  Eigen::Matrix<double, 11, 1> e;
+  Eigen::Matrix<double, 11, 11> P;
+  const Vec15 full = (Vec15() << dtheta, dv, Vec3::Zero(), dbg, dba).finished();
+  for (int i = 0; i < 11; ++i) {
+    e(i) = full(idx[i]);
+    for (int j = 0; j < 11; ++j) P(i, j) = o.r.P(idx[i], idx[j]);
+  }
+  o.nees = e.dot(P.ldlt().solve(e));
+  return o;
+}
+
+}  // namespace
+
+TEST(DynamicInit, FlyingStartsSeveralTimesAndSeeds) {
+  DynamicInitOptions opt;
+  // The accelerometer-bias prior is the IMU's turn-on bias spec: the simulator draws it from
+  // N(0, 0.05^2) per axis. In 1.5 s it trades against tilt (0.1 m/s^2 ~ 0.6 deg).
+  opt.ba_prior_std_m_s2 = 0.05;
+  int tried = 0, succeeded = 0;
+  double worst_scale = 0, worst_grav = 0, worst_vel = 0, worst_bg = 0, nees_sum = 0;
+  std::vector<double> bg_errs;
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    FeatureSimOptions so;
+    so.duration_s = 22.0;
+    so.seed = seed;
+    livelyFlight(&so);
+    const SimData d = simulate(so);
+    for (double t_end : {3.0, 6.5, 10.0, 13.5, 17.0, 20.5}) {
+      ++tried;
+      const Outcome o = runAt(d, t_end, opt);
+      if (!o.ok) {
+        std::printf("seed %u t %.1f: refused: %s\n", seed, t_end, o.why.c_str());
+        continue;
+      }
+      ++succeeded;
+      std::printf("seed %u t %.1f: scale err %.2f%% grav %.3f deg vel %.3f m/s bg %.5f ba %.3f NEES %.1f "
+                  "(parallax %.1f, %d lm, rms %.2f px, imu chi2 %.2f, scale std %.1f%%, it %d)\n",
+                  seed, t_end, 100 * o.scale_err, o.grav_err_deg, o.vel_err, o.bg_err, o.ba_err, o.nees,
+                  o.r.parallax_deg, o.r.landmarks, o.r.reproj_rms_px, o.r.imu_chi2_per_dof,
+                  100 * o.r.scale_rel_std, o.r.optimizer_iterations);
+      worst_scale = std::max(worst_scale, o.scale_err);
+      worst_grav = std::max(worst_grav, o.grav_err_deg);
+      worst_vel = std::max(worst_vel, o.vel_err);
+      worst_bg = std::max(worst_bg, o.bg_err);
+      nees_sum += o.nees;
+      EXPECT_LT(o.scale_err, 0.05);
+      EXPECT_LT(o.grav_err_deg, 1.0);
+      EXPECT_LT(o.vel_err, 0.1);
+      EXPECT_LT(o.bg_err, 0.008);  // limited by the ~0.1-0.3 deg of SfM rotation error over 1.5 s
+      bg_errs.push_back(o.bg_err);
+      EXPECT_TRUE(o.r.P.allFinite());
+    }
+  }
+  const double mean_nees = succeeded ? nees_sum / succeeded : 0.0;
+  std::printf("success %d/%d, worst scale %.2f%% grav %.3f deg vel %.3f m/s bg %.5f rad/s, mean NEES %.2f (11 dof)\n",
+              succeeded, tried, 100 * worst_scale, worst_grav, worst_vel, worst_bg, mean_nees);
+  EXPECT_GE(succeeded, tried - 2);
+  ASSERT_FALSE(bg_errs.empty());
+  std::nth_element(bg_errs.begin(), bg_errs.begin() + bg_errs.size() / 2, bg_errs.end());
+  std::printf("median gyro-bias error %.5f rad/s (true bias std 0.003 per axis)\n", bg_errs[bg_errs.size() / 2]);
+  EXPECT_LT(bg_errs[bg_errs.size() / 2], 0.003);
+  // Consistent (not overconfident) and not uselessly inflated: 11 dof.
+  EXPECT_LT(mean_nees, 2.0 * 11);
+  EXPECT_GT(mean_nees, 11.0 / 8.0);
+}
+
+namespace {
+
+// Refusal expected, its reason containing `expect`.
+void expectRefused(const FeatureSimOptions& so, double t_end, const std::string& expect) {
+  const SimData d = simulate(so);
+  const Outcome o = runAt(d, t_end, DynamicInitOptions());
+  std::printf("refusal case (%s): %s\n", expect.c_str(), o.ok ? "ACCEPTED" : o.why.c_str());
+  EXPECT_FALSE(o.ok);
+  EXPECT_NE(o.why.find(expect), std::string::npos) << o.why;
+  EXPECT_EQ(o.why.rfind("dynamic init: ", 0), 0u) << o.why;
+}
+
+}  // namespace
+
+TEST(DynamicInit, RefusesPureRotation) {
+  FeatureSimOptions so;
+  so.duration_s = 8.0;
+  so.trajectory.amplitude_m = Vec3::Zero();  // turns on the spot (the lever arm alone moves the camera)
+  so.trajectory.euler_amplitude_rad = Vec3(0.3, 0.3, 1.0);
+  so.trajectory.euler_omega_rad_s = Vec3(1.2, 1.4, 0.8);
+  for (double t : {3.0, 6.0}) expectRefused(so, t, "parallax");
+}
+
+TEST(DynamicInit, RefusesStationary) {
+  FeatureSimOptions so;
+  so.duration_s = 5.0;
+  so.trajectory.amplitude_m = Vec3::Zero();
+  so.trajectory.euler_amplitude_rad = Vec3::Zero();
+  expectRefused(so, 4.0, "parallax");
+}
+
+TEST(DynamicInit, RefusesConstantVelocity) {
+  // x = 30 sin(0.03 t - 0.09): 0.9 m/s through the room, at most 0.03 m/s^2; attitude still turns.
+  FeatureSimOptions so;
+  so.duration_s = 5.0;
+  so.trajectory.amplitude_m = Vec3(30.0, 0.0, 0.0);
+  so.trajectory.omega_rad_s = Vec3(0.03, 0.0, 0.0);
+  so.trajectory.phase_rad = Vec3(-0.09, 0.0, 0.0);
+  so.trajectory.euler_amplitude_rad = Vec3(0.1, 0.1, 0.2);
+  for (double t : {3.0, 4.5}) expectRefused(so, t, "scale unobservable");
+}
+
+TEST(DynamicInit, RefusesTooFewTracks) {
+  FeatureSimOptions so;
+  so.duration_s = 5.0;
+  so.features_per_frame = 15;
+  livelyFlight(&so);
+  expectRefused(so, 4.0, "tracks");
+}
+
+TEST(DynamicInit, RefusesShortWindowAndInvalidOptions) {
+  FeatureSimOptions so;
+  so.duration_s = 3.0;
+  livelyFlight(&so);
+  const SimData d = simulate(so);
+  DynamicInitOptions opt;
+  const Outcome o = runAt(d, 1.6, opt);  // 0.6 s of frames only
+  EXPECT_FALSE(o.ok);
+  EXPECT_NE(o.why.find("window"), std::string::npos) << o.why;
+  opt.min_parallax_deg = -1.0;
+  EXPECT_EQ(opt.validate(), "min_parallax_deg");
+  const Outcome o2 = runAt(d, 2.9, opt);
+  EXPECT_FALSE(o2.ok);
+  EXPECT_NE(o2.why.find("invalid option min_parallax_deg"), std::string::npos) << o2.why;
+  EXPECT_EQ(DynamicInitOptions().validate(), "");
 }

@@ -147,6 +147,15 @@ bool alignVelocityGravityScale(const std::vector<Mat3>& R_v_b, const std::vector
   }
   out->g_in_v_unconstrained = x.segment<3>(3 * n);
   const double s0 = x(3 * n + 3);
+  // Excitation first: when the scale is not observable its value (and sign) mean nothing.
+  const double s0_rel_std = std::sqrt(cov(3 * n + 3, 3 * n + 3)) / std::max(std::abs(s0), 1e-12);
+  if (!(s0_rel_std <= opt.max_scale_rel_std)) {
+    out->scale = s0;
+    out->scale_rel_std = s0_rel_std;
+    if (why) *why = fmt("dynamic init: scale unobservable (std %.1f%% > %.1f%%): too little acceleration",
+                        std::min(1e4, 100.0 * s0_rel_std), 100.0 * opt.max_scale_rel_std);
+    return false;
+  }
   if (!(s0 > 0.0)) {
     if (why) *why = fmt("dynamic init: scale %.3f <= 0", s0, 0.0);
     return false;

@@ -43,7 +43,7 @@ struct DynamicInitOptions {
   ImuNoise imu_noise;
   double gravity_norm_m_s2 = 9.81;
   double gravity_norm_tolerance_m_s2 = 0.8;
-  double max_scale_rel_std = 0.08;
+  double max_scale_rel_std = 0.15;   // linear alignment (its weights are conservative)
   double max_rotation_residual_deg = 1.0;
   double max_imu_chi2_per_dof = 10.0;   // whitened pre-integration residuals after optimization
   // Window optimization.

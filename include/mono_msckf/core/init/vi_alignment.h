@@ -24,10 +24,11 @@ namespace init {
 struct AlignmentOptions {
   double gravity_norm_m_s2 = 9.81;
   double gravity_norm_tolerance_m_s2 = 0.8;   // of the unconstrained solution
-  double max_scale_rel_std = 0.08;           // excitation: relative std of the scale
+  double max_scale_rel_std = 0.15;           // excitation: relative std of the scale
   double max_rotation_residual_deg = 1.0;    // camera vs gyro rotations after the bias fit
   double max_gyro_bias_rad_s = 0.1;
-  double sfm_position_std = 0.01;            // SfM camera position error (SfM units ~ m), weights
+  double sfm_position_std = 0.002;           // SfM camera position error, weights (SfM units: the
+                                             // reference baseline is 1, so 0.2 % of it)
   double unmodeled_accel_std_m_s2 = 0.1;     // accelerometer bias not modelled here, weights
   int gravity_refine_iterations = 4;
 };
