@@ -8,6 +8,31 @@
 namespace mono_msckf {
 namespace init {
 
+Eigen::MatrixXd schurReduce(const Eigen::MatrixXd& H, int m) {
+  const int np = static_cast<int>(H.rows()) - m;
+  const Eigen::VectorXd Dinv = H.diagonal().tail(m).cwiseInverse();
+  const Eigen::MatrixXd Hpl = H.topRightCorner(np, m);
+  return H.topLeftCorner(np, np) - Hpl * Dinv.asDiagonal() * Hpl.transpose();
+}
+
+bool schurSolve(const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, int m, Eigen::VectorXd* dx) {
+  const int n = static_cast<int>(H.rows()), np = n - m;
+  if (m <= 0) {
+    Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+    *dx = ldlt.solve(rhs);
+    return ldlt.info() == Eigen::Success && dx->allFinite();
+  }
+  const Eigen::VectorXd Dinv = H.diagonal().tail(m).cwiseInverse();
+  const Eigen::MatrixXd Hpl = H.topRightCorner(np, m);
+  const Eigen::MatrixXd S = H.topLeftCorner(np, np) - Hpl * Dinv.asDiagonal() * Hpl.transpose();
+  const Eigen::VectorXd rs = rhs.head(np) - Hpl * Dinv.cwiseProduct(rhs.tail(m));
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+  dx->resize(n);
+  dx->head(np) = ldlt.solve(rs);
+  dx->tail(m) = Dinv.cwiseProduct(rhs.tail(m) - Hpl.transpose() * dx->head(np));
+  return ldlt.info() == Eigen::Success && dx->allFinite();
+}
+
 LmSummary solveLm(LmProblem* problem, const LmOptions& opt) {
   LmSummary s;
   const int n = problem->dim();
@@ -24,9 +49,8 @@ LmSummary solveLm(LmProblem* problem, const LmOptions& opt) {
     s.iterations = it + 1;
     Eigen::MatrixXd A = H;
     A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
-    Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-    const Eigen::VectorXd dx = ldlt.solve(-g);
-    if (!dx.allFinite() || ldlt.info() != Eigen::Success) {
+    Eigen::VectorXd dx;
+    if (!schurSolve(A, -g, problem->diagonalTail(), &dx)) {
       lambda *= nu;
       nu *= 2.0;
       continue;

@@ -85,6 +85,7 @@ class BundleAdjustment : public LmProblem {
     inv_sigma_ = o.focal_px / o.pixel_noise_px;
   }
   int dim() const override { return dim_; }
+  int diagonalTail() const override { return static_cast<int>(s_->landmarks.size()); }
   double linearize(Eigen::MatrixXd* H, Eigen::VectorXd* g) override { return evaluate(H, g); }
   double cost() const override { return const_cast<BundleAdjustment*>(this)->evaluate(nullptr, nullptr); }
   void saveState() override {

@@ -48,6 +48,7 @@ class WindowProblem : public LmProblem {
     inv_sigma_ = o.focal_px / o.pixel_noise_px;
   }
   int dim() const override { return dim_; }
+  int diagonalTail() const override { return static_cast<int>(lm_->size()); }
   double linearize(Eigen::MatrixXd* H, Eigen::VectorXd* g) override { return evaluate(H, g); }
   double cost() const override { return const_cast<WindowProblem*>(this)->evaluate(nullptr, nullptr); }
   void saveState() override {
@@ -246,9 +247,12 @@ bool optimizeWindow(const Extrinsics& ex, const std::vector<ImuPreintegration>& 
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
   problem.linearize(&H, &g);
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+  // Landmarks eliminated (Schur), then the pose-state block inverted: its last 15 rows and
+  // columns are the marginal covariance of the last keyframe.
+  const Eigen::MatrixXd S = schurReduce(H, problem.diagonalTail());
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
   const int cl = 15 * (static_cast<int>(states->size()) - 1);
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, 15);
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(S.rows(), 15);
   E.middleRows(cl, 15).setIdentity();
   const Eigen::MatrixXd X = ldlt.solve(E);
   if (ldlt.info() != Eigen::Success || !X.allFinite()) {

@@ -22,7 +22,16 @@ class LmProblem {
   virtual void saveState() = 0;
   virtual void restoreState() = 0;
   virtual void plus(const Eigen::VectorXd& dx) = 0;
+  // Number of trailing unknowns whose block of H is diagonal (inverse depths: one landmark does
+  // not couple with another). They are eliminated by a Schur complement, so the dense solve is
+  // only over the poses.
+  virtual int diagonalTail() const { return 0; }
 };
+
+// Schur complement of H on its diagonal tail of size m: S = H_pp - H_pl D^-1 H_lp.
+Eigen::MatrixXd schurReduce(const Eigen::MatrixXd& H, int m);
+// Solves H dx = rhs through the Schur complement of its diagonal tail; false if singular.
+bool schurSolve(const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, int m, Eigen::VectorXd* dx);
 
 struct LmOptions {
   int max_iterations = 20;
