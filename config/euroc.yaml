@@ -156,6 +156,15 @@ estimator:
   health_max_pos_std_growth_m_s: 0.1 # sqrt(trace P_pos) growing faster than this: failing [m/s]
   health_release_fraction: 0.5       # a failing check recovers below healthy + this x (threshold - healthy) [0..1]
   health_diverged_after_s: 1.5       # failing checks this long (data time): diverged, the caller resets [s]
+  # Initialization: auto = a still scene or motion, whichever succeeds first; static; dynamic
+  init_mode: auto                    # auto | static | dynamic
+  dynamic_window_s: 1.5              # frames of the last this much are the dynamic initializer's window [s]
+  dynamic_min_window_s: 1.0          # its keyframes must span at least this [s]
+  dynamic_min_parallax_deg: 1.0      # rotation-compensated parallax of the SfM reference pair at least [deg]
+  dynamic_min_tracks: 20             # tracks shared by that pair at least [count]
+  dynamic_max_scale_rel_std: 0.15    # relative std of the metric scale at most (weak excitation: refused) [1]
+  dynamic_max_reproj_rms_px: 2.0     # rms reprojection error of the window after optimization at most [px]
+  dynamic_retry_s: 0.5               # data time between two dynamic attempts (each costs ~0.5 s of CPU) [s]
 
 # --- ROS adapters (nodelets only; all optional, defaults shown) --------------------------------------
 ros:

@@ -16,6 +16,7 @@
 #include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/filter/window.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
+#include "mono_msckf/core/init/dynamic_init.h"
 #include "mono_msckf/core/init/static_init.h"
 
 namespace mono_msckf {
@@ -29,6 +30,16 @@ void setWarning(std::string* w, const std::string& msg) {
   if (w) *w = msg;
 }
 constexpr std::size_t kMaxOutputs = 50;
+
+// The dynamic initializer's options with the facts it shares with the estimator taken from there.
+DynamicInitOptions dynamicInitOptions(const EstimatorOptions& o) {
+  DynamicInitOptions d = o.dynamic_init;
+  d.focal_px = o.focal_length_px;
+  d.pixel_noise_px = o.pixel_noise_std_px;
+  d.imu_noise = o.propagator.noise;
+  d.gravity_norm_m_s2 = o.propagator.gravity_in_w.norm();
+  return d;
+}
 }  // namespace
 
 struct Estimator::Impl {
@@ -37,6 +48,7 @@ struct Estimator::Impl {
         propagator(o.propagator),
         imu(o.imu_buffer_capacity, o.max_abs_gyro_rad_s, o.max_abs_accel_m_s2),
         init(o),
+        dynamic(dynamicInitOptions(o), o.extrinsics),
         features(o.max_map_features),
         chi2(0.95, 4 * o.max_clones + 8),
         monitor(o.health_monitor) {
@@ -66,6 +78,9 @@ struct Estimator::Impl {
     last_frame_t = -1e300;
     next_clone_id = 0;
     last_wait_log_t = -1e300;
+    dynamic_window.clear();
+    last_dynamic_try_t = -1e300;
+    dynamic_why.clear();
   }
 
   // Full covariance from the IMU block and the extrinsic prior; no clones.
@@ -99,6 +114,10 @@ struct Estimator::Impl {
 
   bool processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
+  bool tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why);
+  bool tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out);
+  void startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, const std::string& message,
+                    EstimatorOutput* out);
   void updateWithTracks(EstimatorOutput* out);
   void drainPending();
   Health monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats);
@@ -107,6 +126,10 @@ struct Estimator::Impl {
   ImuPropagator propagator;
   ImuBuffer imu;
   StaticInitializer init;
+  DynamicInitializer dynamic;
+  std::deque<FeatureFrame> dynamic_window;  // the frames of the last dynamic_init.window_duration_s
+  double last_dynamic_try_t = -1e300;
+  std::string dynamic_why;                  // why the last dynamic attempt (or its wait) failed
   FeatureMap features;
   Chi2Table chi2;
   TriangulationOptions tri;
@@ -124,33 +147,77 @@ struct Estimator::Impl {
   std::deque<EstimatorOutput> outputs;
 };
 
+void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P,
+                                   const std::string& message, EstimatorOutput* out) {
+  startFilter(x, P);
+  augmentClone(next_clone_id, &state);
+  features.addFrame(next_clone_id, f);
+  ++next_clone_id;
+  dynamic_window.clear();
+  out->just_initialized = true;
+  out->health = Health::kOk;
+  out->health_message = message;
+  fillOutput(out);
+}
+
+bool Estimator::Impl::tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why) {
+  if (!init.stillLongEnough()) {
+    *why = std::string("scene: ") + toString(st) + ", still frames " + std::to_string(init.stillFrames()) + "/" +
+           std::to_string(opt.still_min_frames);
+    return false;
+  }
+  StaticInitResult r;
+  if (!init.initialize(imu, f.t_s, &r, why)) return false;  // IMU missing or not still: keep counting
+  std::ostringstream os;
+  os << "initialized from " << r.imu_samples << " still IMU samples over " << (f.t_s - r.still_start_s)
+     << " s; gyro bias " << r.state.bg_rad_s.transpose() << " rad/s; accel std " << r.accel_std_m_s2.transpose()
+     << " m/s^2";
+  startAtFrame(f, r.state, r.P, os.str(), out);
+  return true;
+}
+
+bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out) {
+  const DynamicInitOptions& d = dynamic.options();
+  dynamic_window.push_back(f);
+  while (f.t_s - dynamic_window.front().t_s > d.window_duration_s + 1e-6) dynamic_window.pop_front();
+  const double span = f.t_s - dynamic_window.front().t_s;
+  if (span < d.min_window_s) {
+    std::ostringstream os;
+    os << "dynamic init: window " << span << " s < " << d.min_window_s << " s";
+    dynamic_why = os.str();
+    return false;
+  }
+  // A scene turning still is the static initializer's until it has had still_min_frames to decide.
+  if (opt.init_mode == InitMode::kAuto && init.stillFrames() > 1 && !init.stillLongEnough()) {
+    dynamic_why = "dynamic init: scene still, left to the static initializer";
+    return false;
+  }
+  if (f.t_s - last_dynamic_try_t < opt.dynamic_retry_s) return false;  // keeps the last reason
+  last_dynamic_try_t = f.t_s;
+  const std::vector<FeatureFrame> window(dynamic_window.begin(), dynamic_window.end());
+  DynamicInitResult r;
+  if (!dynamic.tryInitialize(window, imu, &r, &dynamic_why)) return false;
+  std::ostringstream os;
+  os << "initialized from motion over " << span << " s: " << r.keyframes << " keyframes, " << r.landmarks
+     << " landmarks, scale std " << 100.0 * r.scale_rel_std << " %, reprojection rms " << r.reproj_rms_px
+     << " px, gyro bias " << r.state.bg_rad_s.transpose() << " rad/s, speed " << r.state.v_b_in_w.norm() << " m/s";
+  startAtFrame(f, r.state, r.P, os.str(), out);
+  return true;
+}
+
 bool Estimator::Impl::processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning) {
   const StillStatus st = init.addFrame(f);
   std::string why;
-  if (init.stillLongEnough()) {
-    StaticInitResult r;
-    if (init.initialize(imu, f.t_s, &r, &why)) {
-      startFilter(r.state, r.P);
-      augmentClone(next_clone_id, &state);
-      features.addFrame(next_clone_id, f);
-      ++next_clone_id;
-      out->just_initialized = true;
-      out->health = Health::kOk;
-      std::ostringstream os;
-      os << "initialized from " << r.imu_samples << " still IMU samples over " << (f.t_s - r.still_start_s)
-         << " s; gyro bias " << r.state.bg_rad_s.transpose() << " rad/s; accel std " << r.accel_std_m_s2.transpose()
-         << " m/s^2";
-      out->health_message = os.str();
-      fillOutput(out);
-      return true;
-    }
-    // IMU missing or not still: keep the still counter running only if IMU may still arrive.
-  } else {
-    why = std::string("scene: ") + toString(st) + ", still frames " + std::to_string(init.stillFrames()) + "/" +
-          std::to_string(opt.still_min_frames);
-  }
+  if (opt.init_mode != InitMode::kDynamic && tryStaticInit(f, st, out, &why)) return true;
+  if (opt.init_mode != InitMode::kStatic && tryDynamicInit(f, out)) return true;
   out->health = Health::kNotInitialized;
-  out->health_message = "waiting for a still scene (" + why + ")";
+  switch (opt.init_mode) {
+    case InitMode::kStatic: out->health_message = "waiting for a still scene (" + why + ")"; break;
+    case InitMode::kDynamic: out->health_message = "waiting for motion to initialize from (" + dynamic_why + ")"; break;
+    case InitMode::kAuto:
+      out->health_message = "waiting for a still scene (" + why + ") or motion (" + dynamic_why + ")";
+      break;
+  }
   if (f.t_s - last_wait_log_t >= opt.waiting_log_period_s) {
     last_wait_log_t = f.t_s;
     setWarning(warning, out->health_message);
@@ -395,6 +462,8 @@ bool Estimator::restartFrameTimeline() {
   if (m.initialized) return false;
   m.pending.clear();
   m.init.reset();
+  m.dynamic_window.clear();
+  m.last_dynamic_try_t = -1e300;
   m.features.clear();
   m.last_frame_t = -1e300;
   return true;

@@ -12,6 +12,15 @@ const char* toString(PruningPolicy p) {
   return "unknown";
 }
 
+const char* toString(InitMode m) {
+  switch (m) {
+    case InitMode::kAuto: return "auto";
+    case InitMode::kStatic: return "static";
+    case InitMode::kDynamic: return "dynamic";
+  }
+  return "unknown";
+}
+
 namespace {
 bool pos(double v) { return std::isfinite(v) && v > 0.0; }
 }  // namespace
@@ -60,6 +69,9 @@ std::string EstimatorOptions::validate() const {
   if (!pos(init_bg_std_rad_s)) return "init_bg_std_rad_s must be > 0";
   if (!pos(init_ba_std_m_s2)) return "init_ba_std_m_s2 must be > 0";
   if (!pos(waiting_log_period_s)) return "waiting_log_period_s must be > 0";
+  if (!pos(dynamic_retry_s)) return "dynamic_retry_s must be > 0";
+  const std::string dyn = dynamic_init.validate();
+  if (!dyn.empty()) return "dynamic init option " + dyn + " is invalid";
   if (!pos(zupt.max_displacement_px)) return "zupt_max_displacement_px must be > 0";
   if (zupt.min_tracked_features < 1) return "zupt_min_tracked_features must be >= 1";
   if (!pos(zupt.velocity_std_m_s)) return "zupt_velocity_std_m_s must be > 0";
@@ -133,7 +145,11 @@ void EstimatorOptions::print(std::ostream& os) const {
      << health_monitor.max_gate_reject_fraction << " max_nis_per_dof " << health_monitor.max_nis_per_dof << "\n"
      << "    pos_growth_window_s " << health_monitor.pos_growth_window_s << " max_pos_std_growth_m_s "
      << health_monitor.max_pos_std_growth_m_s << " release_fraction " << health_monitor.release_fraction
-     << " diverged_after_s " << health_monitor.diverged_after_s << "\n";
+     << " diverged_after_s " << health_monitor.diverged_after_s << "\n"
+     << "  init_mode: " << toString(init_mode) << "  dynamic: window_s " << dynamic_init.window_duration_s
+     << " min_window_s " << dynamic_init.min_window_s << " min_parallax_deg " << dynamic_init.min_parallax_deg
+     << " min_tracks " << dynamic_init.min_tracks << " max_scale_rel_std " << dynamic_init.max_scale_rel_std
+     << " max_reproj_rms_px " << dynamic_init.max_reproj_rms_px << " retry_s " << dynamic_retry_s << "\n";
 }
 
 }  // namespace mono_msckf

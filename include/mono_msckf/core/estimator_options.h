@@ -10,12 +10,19 @@
 #include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
+#include "mono_msckf/core/init/dynamic_init.h"
 
 namespace mono_msckf {
 
 // Which clone leaves the window when it is full (see window.h for the measurement behind the default).
 enum class PruningPolicy { kOldest, kKeyframe };
 const char* toString(PruningPolicy p);
+
+// How the filter starts (issue 10): kStatic waits for a still scene (init/static_init.h), kDynamic
+// initializes from motion (init/dynamic_init.h), kAuto takes whichever succeeds first: a scene that
+// is turning still is left to the static initializer until it has had still_min_frames to decide.
+enum class InitMode { kAuto, kStatic, kDynamic };
+const char* toString(InitMode m);
 
 struct EstimatorOptions {
   // --- IMU model and propagation --------------------------------------------------------------
@@ -74,6 +81,12 @@ struct EstimatorOptions {
   double init_vel_std_m_s = 0.05;
   double init_bg_std_rad_s = 0.005;
   double init_ba_std_m_s2 = 0.1;
+  InitMode init_mode = InitMode::kAuto;
+  DynamicInitOptions dynamic_init;              // its focal_px, pixel_noise_px, imu_noise and
+                                                //   gravity_norm_m_s2 are overwritten from the
+                                                //   options above (one source for each)
+  double dynamic_retry_s = 0.5;                 // data time between two dynamic attempts (~0.5 s
+                                                //   of CPU each: not every frame)
   double waiting_log_period_s = 2.0;            // throttle of the "waiting for still scene" message
 
   // --- Zero-velocity update while the scene is still (filter/zero_velocity.h) -------------------

@@ -284,6 +284,18 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/health_max_pos_std_growth_m_s", &h.max_pos_std_growth_m_s);
   r->required("estimator/health_release_fraction", &h.release_fraction);
   r->required("estimator/health_diverged_after_s", &h.diverged_after_s);
+
+  readEnum<InitMode>(r, "estimator/init_mode",
+                     {{"auto", InitMode::kAuto}, {"static", InitMode::kStatic}, {"dynamic", InitMode::kDynamic}},
+                     &e->init_mode);
+  DynamicInitOptions& d = e->dynamic_init;
+  r->required("estimator/dynamic_window_s", &d.window_duration_s);
+  r->required("estimator/dynamic_min_window_s", &d.min_window_s);
+  r->required("estimator/dynamic_min_parallax_deg", &d.min_parallax_deg);
+  r->required("estimator/dynamic_min_tracks", &d.min_tracks);
+  r->required("estimator/dynamic_max_scale_rel_std", &d.max_scale_rel_std);
+  r->required("estimator/dynamic_max_reproj_rms_px", &d.max_reproj_rms_px);
+  r->required("estimator/dynamic_retry_s", &e->dynamic_retry_s);
 }
 
 }  // namespace

@@ -51,7 +51,8 @@ struct DynamicInitOptions {
   double bg_prior_std_rad_s = 0.01;
   double ba_prior_std_m_s2 = 0.1;
   // Handover.
-  double yaw_std_rad = 0.1;             // unobservable: the world yaw is chosen here
+  double yaw_std_rad = 1e-4;            // unobservable: the world yaw is chosen here (as the static
+                                        //   initializer: a gauge, not an uncertainty)
   double position_std_m = 1e-4;         // the origin is put at the last frame
   double covariance_inflation = 2.0;    // variance multiplier on the window's marginal
   double min_roll_pitch_std_rad = 0.0035;   // floors added (as variances) after inflation

@@ -1,0 +1,173 @@
+// The Estimator started in flight (issue 10): no still part, init_mode auto. The static initializer
+// never sees a still scene; the dynamic one must start the filter within 2 s of data, and the run
+// after it must track about as well as one started from the truth at the same frame.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/estimator_options.h"
+#include "support/feature_sim.h"
+#include "support/sim_runner.h"
+
+using namespace mono_msckf;
+using namespace mono_msckf::test;
+
+namespace {
+
+// ~1-2 m/s^2 of manoeuvring (the simulator's default, ~0.3 m/s^2, leaves the scale unobservable
+// over 1.5 s and is refused; see test_dynamic_init).
+FeatureSimOptions livelyFlight(std::uint32_t seed) {
+  FeatureSimOptions so;
+  so.duration_s = 24.0;
+  so.seed = seed;
+  so.trajectory.amplitude_m = Vec3(1.0, 0.8, 0.4);
+  so.trajectory.omega_rad_s = Vec3(1.2, 1.5, 1.8);
+  return so;
+}
+
+struct Track {
+  double init_after_s = -1.0;   // data time from the first frame to the initialization
+  double rms_err_m = 0.0;       // position error over the tracked span, aligned at the init frame
+  double final_yaw_err_deg = 0.0;
+  int poses = 0;
+  bool diverged = false;
+  std::string message;
+};
+
+// Position and yaw of the estimate aligned to the truth at the first pose (the gauge), then the
+// RMS position error over the poses of [t_init, t_init + span_s].
+double rmsAligned(const std::vector<ImuState>& est, const std::vector<ImuState>& truth) {
+  if (est.empty()) return 1e9;
+  auto yawOf = [](const Quaternion& q) {
+    const Mat3 R = q.toRotationMatrix();
+    return std::atan2(R(1, 0), R(0, 0));
+  };
+  const double dyaw = yawOf(truth.front().q_w_b) - yawOf(est.front().q_w_b);
+  const Mat3 Rz = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+  double s = 0.0;
+  for (std::size_t k = 0; k < est.size(); ++k) {
+    const Vec3 p = Rz * (est[k].p_b_in_w - est.front().p_b_in_w) + truth.front().p_b_in_w;
+    s += (p - truth[k].p_b_in_w).squaredNorm();
+  }
+  return std::sqrt(s / est.size());
+}
+
+// Feeds the sequence from t_start (IMU from 50 ms before, and one sample past each frame so that
+// the frame is processed at once) for span_s of data after initialization.
+Track run(const SimData& d, const EstimatorOptions& eo, double t_start, double span_s) {
+  Estimator est(eo);
+  Track tr;
+  std::string w;
+  std::size_t i = 0;
+  while (i < d.imu.size() && d.imu[i].t_s < t_start - 0.05) ++i;
+  std::vector<ImuState> e, g;
+  double t_init = -1.0, first_frame = -1.0;
+  for (std::size_t f = 0; f < d.frames.size(); ++f) {
+    const FeatureFrame& fr = d.frames[f];
+    if (fr.t_s < t_start) continue;
+    if (first_frame < 0) first_frame = fr.t_s;
+    if (t_init >= 0 && fr.t_s > t_init + span_s) break;
+    while (i < d.imu.size() && d.imu[i].t_s <= fr.t_s + 0.006) est.addImu(d.imu[i++], &w);
+    EstimatorOutput out;
+    if (!est.addFeatures(fr, &out, &w)) tr.message = "frame refused: " + w;
+    else if (!out.initialized) tr.message = out.health_message;
+    if (out.just_initialized) {
+      t_init = fr.t_s;
+      tr.init_after_s = fr.t_s - first_frame;
+      tr.message = out.health_message;
+    }
+    if (out.health == Health::kDiverged) {
+      tr.diverged = true;
+      tr.message = out.health_message;
+      break;
+    }
+    if (out.initialized && out.frame_processed) {
+      e.push_back(out.state);
+      g.push_back(d.frame_truth[f]);
+    }
+  }
+  tr.poses = static_cast<int>(e.size());
+  tr.rms_err_m = rmsAligned(e, g);
+  return tr;
+}
+
+// The same span started from the truth at the same frame (the filter's default sim covariance).
+double truthStartedRms(const SimData& d, const EstimatorOptions& eo, double t_init, double span_s) {
+  Estimator est(eo);
+  std::string w;
+  std::size_t i = 0, f0 = 0;
+  while (f0 < d.frames.size() && d.frames[f0].t_s < t_init - 1e-9) ++f0;
+  while (i < d.imu.size() && d.imu[i].t_s <= d.frames[f0].t_s + 1e-9) est.addImu(d.imu[i++], &w);
+  Mat15 P = Mat15::Zero();
+  P.diagonal() << Vec3::Constant(1e-5), Vec3::Constant(4e-4), Vec3::Constant(1e-8), Vec3::Constant(2.5e-5),
+      Vec3::Constant(2.5e-3);
+  P(2, 2) = 1e-8;  // yaw: the gauge
+  EXPECT_TRUE(est.initialize(d.frame_truth[f0], P, &w)) << w;
+  std::vector<ImuState> e{d.frame_truth[f0]}, g{d.frame_truth[f0]};
+  for (std::size_t f = f0 + 1; f < d.frames.size() && d.frames[f].t_s <= t_init + span_s; ++f) {
+    while (i < d.imu.size() && d.imu[i].t_s <= d.frames[f].t_s + 0.006) est.addImu(d.imu[i++], &w);
+    EstimatorOutput out;
+    est.addFeatures(d.frames[f], &out, &w);
+    if (out.initialized && out.frame_processed) {
+      e.push_back(out.state);
+      g.push_back(d.frame_truth[f]);
+    }
+  }
+  return rmsAligned(e, g);
+}
+
+}  // namespace
+
+TEST(EstimatorFlyingStart, InitializesFromMotionAndTracks) {
+  const double span_s = 8.0;
+  int tried = 0, started = 0;
+  double worst_delay = 0.0, ratio_sum = 0.0, rms_sum = 0.0, truth_sum = 0.0;
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    const FeatureSimOptions so = livelyFlight(seed);
+    const SimData d = simulate(so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    eo.init_mode = InitMode::kAuto;
+    for (double t_start : {2.0, 7.0, 12.0}) {
+      ++tried;
+      const Track tr = run(d, eo, t_start, span_s);
+      if (tr.init_after_s < 0 || tr.diverged) {
+        ADD_FAILURE() << "seed " << seed << " start " << t_start << ": " << (tr.diverged ? "diverged: " : "never started: ")
+                      << tr.message;
+        continue;
+      }
+      ++started;
+      const double t_init = t_start + tr.init_after_s;
+      const double rms_truth = truthStartedRms(d, eo, t_init, span_s);
+      const double ratio = tr.rms_err_m / std::max(rms_truth, 1e-3);
+      std::printf("[flying start] seed %u from %.1f s: initialized after %.2f s of data; %d poses, RMS %.3f m "
+                  "(truth-started %.3f m, ratio %.2f)\n  %s\n",
+                  seed, t_start, tr.init_after_s, tr.poses, tr.rms_err_m, rms_truth, ratio, tr.message.c_str());
+      worst_delay = std::max(worst_delay, tr.init_after_s);
+      ratio_sum += ratio;
+      rms_sum += tr.rms_err_m;
+      truth_sum += rms_truth;
+      EXPECT_LE(tr.init_after_s, 2.0) << "seed " << seed << " start " << t_start;
+      EXPECT_LT(tr.rms_err_m, 0.15) << "seed " << seed << " start " << t_start;
+    }
+  }
+  std::printf("[flying start] %d/%d started, worst delay %.2f s, mean RMS %.3f m vs truth-started %.3f m "
+              "(mean ratio %.2f)\n",
+              started, tried, worst_delay, rms_sum / std::max(started, 1), truth_sum / std::max(started, 1),
+              ratio_sum / std::max(started, 1));
+  EXPECT_EQ(started, tried);
+  // Issue 10 target: the run after a dynamic start within 1.5x of one started from the truth.
+  EXPECT_LT(ratio_sum / std::max(started, 1), 1.5);
+}
+
+TEST(EstimatorFlyingStart, StaticModeWaitsAndSaysSo) {
+  const FeatureSimOptions so = livelyFlight(1);
+  const SimData d = simulate(so);
+  EstimatorOptions eo = defaultSimEstimatorOptions(so);
+  eo.init_mode = InitMode::kStatic;
+  const Track tr = run(d, eo, 2.0, 4.0);
+  EXPECT_LT(tr.init_after_s, 0.0) << "static mode started in flight: " << tr.message;
+}
