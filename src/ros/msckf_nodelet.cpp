@@ -195,7 +195,7 @@ void MsckfNodelet::processFeaturesLocked(const ImageFeaturesConstPtr& msg, doubl
     ++frames_dropped_;
     if (out.health == Health::kDiverged) {
       // The facade refuses frames once diverged until reset(): reset here, never stall.
-      NODELET_ERROR("filter diverged (%s): resetting, re-initializing from a still scene", out.health_message.c_str());
+      NODELET_ERROR("filter diverged (%s): resetting, re-initializing (still scene or motion)", out.health_message.c_str());
       noteDivergenceLocked(out);
       resetLocked("divergence");
     } else {
@@ -221,7 +221,7 @@ void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
   have_output_ = true;
   if (out.just_initialized) NODELET_INFO("filter initialized at t = %.3f s", out.state.t_s);
   if (out.health == Health::kDiverged) {
-    NODELET_ERROR("filter diverged at t = %.3f s (%s): resetting, re-initializing from a still scene", out.state.t_s,
+    NODELET_ERROR("filter diverged at t = %.3f s (%s): resetting, re-initializing (still scene or motion)", out.state.t_s,
                   out.health_message.c_str());
     noteDivergenceLocked(out);
     resetLocked("divergence");
@@ -293,7 +293,7 @@ bool MsckfNodelet::resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::
   }
   resetLocked("reset service called");
   res.success = true;
-  res.message = "filter reset; waiting for a still scene to re-initialize";
+  res.message = "filter reset; re-initializing (still scene or motion, estimator/init_mode)";
   return true;
 }
 
@@ -314,7 +314,8 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
     // if it lasts estimator/health_diverged_after_s.
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "degraded: " + last_output_.health_message);
   } else if (!init) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not initialized (waiting for a still scene)");
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN,
+                 "not initialized: " + (have_output_ ? last_output_.health_message : std::string("no frame yet")));
   } else {
     stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "tracking");
   }

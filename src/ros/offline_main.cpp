@@ -290,7 +290,7 @@ class OfflineRun {
     std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
                 args_.out.c_str(), args_.out.c_str());
     std::printf("health: %zu frames degraded (health monitor)\n", frames_degraded_);
-    if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene found)\n");
+    if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
     std::printf("data %.2f s in %.2f s wall\n", data_s, wall_s_);

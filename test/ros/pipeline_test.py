@@ -8,7 +8,8 @@ after 3 s standing still), played with --clock:
      re-initialize; IMU is never dropped; frames dropped when the CPU cannot keep up are logged
      (counted in the diagnostics), and without drops the trajectory is the same;
   3. both live trajectories agree with the offline runner's on the same bag (same algorithm);
-  4. the bag started mid-way (moving): no initialization on a moving platform, no crash.
+  4. the bag started mid-way (moving, no still part): the nodelets reset on the jump back and the
+     dynamic initializer (init_mode auto) starts the filter from motion; it then tracks (ATE bound).
 Measured figures are printed (they go to the README)."""
 import os
 import signal
@@ -214,15 +215,22 @@ class PipelineTest(unittest.TestCase):
             self.assertGreater(len(live5), 0.3 * len(offline), "the filter stopped at 5x")
 
         # 4. A bag started mid-way (moving from the first message): the nodelets reset on the jump back
-        # and wait for a still scene instead of initializing on a moving platform.
-        mid = self.play(5.0, start_s=rs.SIM_STILL_S + 5.0)
-        self.assertEqual(len(self.imu_odom.take()), 0, "IMU-rate odometry while not initialized")
+        # and the filter initializes from motion (2x: a dynamic attempt costs ~0.5 s of CPU).
+        start_mid = rs.SIM_STILL_S + 5.0
+        mid = self.play(2.0, start_s=start_mid)
         with self.lock:
             diag_mid = dict(self.diag)
         log("bag started %.0f s in: %d odometry messages; diagnostics: %s" %
-            (rs.SIM_STILL_S + 5.0, len(mid), diag_mid.get("_message")))
-        self.assertEqual(len(mid), 0, "initialized on a moving platform")
-        self.assertEqual(diag_mid.get("initialized"), "False")
+            (start_mid, len(mid), diag_mid.get("_message")))
+        self.assertGreater(len(mid), 100, "the filter did not start from motion")
+        t_mid_init = mid[0][0] - (t_first + start_mid)
+        log("started mid-way: first odometry %.2f s after the first image played" % t_mid_init)
+        self.assertLess(t_mid_init, 3.0, "dynamic initialization took longer than 3 s of data")
+        est_mid = os.path.join(self.tmp, "live_mid.tum")
+        rs.write_tum(est_mid, mid)
+        ate_mid = rs.evaluate_ate(est_mid, self.gt, log)
+        log("ATE (SE(3)) of the run started mid-way: %.4f m (bound %.2f m)" % (ate_mid, ATE_BOUND_M))
+        self.assertLess(ate_mid, ATE_BOUND_M, "ATE of the run started mid-way above the bound")
         self.assertLess(ate, ATE_BOUND_M, "ATE above the bound")
 
 

@@ -34,7 +34,8 @@ struct DynamicInitOptions {
   // Vision.
   double focal_px = 460.0;           // nominal focal length: pixel thresholds -> normalized units
   double pixel_noise_px = 1.0;
-  double min_parallax_deg = 1.0;     // rotation-compensated, of the SfM reference pair
+  double min_parallax_deg = 0.5;     // rotation-compensated, of the SfM reference pair (the slow
+                                     //   EuRoC V2_01 take-off: 0.87 deg in 1.5 s; scale is checked apart)
   int min_tracks = 20;               // shared by the SfM reference pair
   int min_landmarks = 30;            // triangulated in the window
   double ransac_threshold_px = 3.0;  // ~3 pixel sigmas
