@@ -64,7 +64,8 @@ def parse_args(argv):
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     if args.hard:
-        explicit = set(a.split("=")[0] for a in (argv or []) if a.startswith("--"))
+        given = sys.argv[1:] if argv is None else argv
+        explicit = set(a.split("=")[0] for a in given if a.startswith("--"))
         for key, value in (("vibration", "all"), ("motion_blur_ms", 5.0), ("gain_jitter", 0.03),
                            ("gain_steps", 0.25)):
             if "--" + key.replace("_", "-") not in explicit:

@@ -464,6 +464,8 @@ bool Estimator::restartFrameTimeline() {
   m.init.reset();
   m.dynamic_window.clear();
   m.last_dynamic_try_t = -1e300;
+  m.dynamic_why.clear();
+  m.last_wait_log_t = -1e300;
   m.features.clear();
   m.last_frame_t = -1e300;
   return true;

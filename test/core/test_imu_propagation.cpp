@@ -18,15 +18,7 @@ namespace {
 constexpr double kImuRate = 200.0;
 
 // Applies an error-state vector to a nominal state, with the world-frame rotation error.
-ImuState inject(const ImuState& s, const Vec15& dx) {
-  ImuState out = s;
-  out.q_w_b = (Quaternion::exp(dx.segment<3>(kErrTheta)) * s.q_w_b).normalized();
-  out.v_b_in_w += dx.segment<3>(kErrVel);
-  out.p_b_in_w += dx.segment<3>(kErrPos);
-  out.bg_rad_s += dx.segment<3>(kErrBg);
-  out.ba_m_s2 += dx.segment<3>(kErrBa);
-  return out;
-}
+ImuState inject(const ImuState& s, const Vec15& dx) { return applyImuError(s, dx); }
 
 // Error state of `truth` relative to `est` (truth = est (+) dx).
 Vec15 difference(const ImuState& truth, const ImuState& est) {

@@ -42,7 +42,7 @@ def test_gain_sequence_has_the_steps_and_jitter_asked_for():
 
 def test_hard_still_start_initializes_within_one_second(hard_start, tmp_path):
     sim = json.load(open(os.path.join(hard_start, "simulation.json")))
-    assert sim["gain_max"] - sim["gain_min"] > 0.1, sim  # an exposure step inside the still part
+    assert sim["gain_max"] - sim["gain_min"] > 0.1, sim  # an exposure step (the first falls within 1 s)
     r = run_tool("offline", "--input", hard_start, "--out", tmp_path / "q08", "--quiet")
     delay = init_delay(r)
     print(f"\n[hard still start] initialized {delay} s after the first frame "

@@ -27,12 +27,7 @@ Quaternion correctLeft(const Quaternion& q, const Vec3& dtheta) {
 }  // namespace
 
 void injectErrorState(const Eigen::VectorXd& dx, FilterState* s) {
-  ImuState& x = s->imu;
-  x.q_w_b = correctLeft(x.q_w_b, dx.segment<3>(kErrTheta));
-  x.v_b_in_w += dx.segment<3>(kErrVel);
-  x.p_b_in_w += dx.segment<3>(kErrPos);
-  x.bg_rad_s += dx.segment<3>(kErrBg);
-  x.ba_m_s2 += dx.segment<3>(kErrBa);
+  s->imu = applyImuError(s->imu, dx.head<kImuErrorDim>());
   if (s->estimate_extrinsics) {
     const int e = s->extrinsicIndex();
     s->extrinsics.q_b_c = correctLeft(s->extrinsics.q_b_c, dx.segment<3>(e));

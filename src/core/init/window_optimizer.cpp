@@ -12,15 +12,7 @@ namespace init {
 namespace {
 
 // State plus an error [dtheta (world, left), dv, dp, dbg, dba].
-ImuState boxPlus(const ImuState& s, const Vec15& d) {
-  ImuState o = s;
-  o.q_w_b = (Quaternion::exp(d.segment<3>(kErrTheta)) * s.q_w_b).normalized();
-  o.v_b_in_w += d.segment<3>(kErrVel);
-  o.p_b_in_w += d.segment<3>(kErrPos);
-  o.bg_rad_s += d.segment<3>(kErrBg);
-  o.ba_m_s2 += d.segment<3>(kErrBa);
-  return o;
-}
+ImuState boxPlus(const ImuState& s, const Vec15& d) { return applyImuError(s, d); }
 
 // Upper Cholesky factor U of the information (U^T U = Sigma^-1): whitened r = U r.
 Mat15 sqrtInformation(const ImuPreintegration& p) {

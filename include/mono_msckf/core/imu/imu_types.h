@@ -49,6 +49,10 @@ struct ImuState {
   }
 };
 
+// x "plus" an IMU error state dx ordered as above: the rotation error is applied on the left
+// (world frame, q <- Exp(dtheta) (x) q), the rest added.
+ImuState applyImuError(const ImuState& x, const Vec15& dx);
+
 // Continuous-time noise densities, as in Kalibr / EuRoC imu0/sensor.yaml.
 struct ImuNoise {
   double gyro_noise_density = 1.6968e-4;   // rad/s/sqrt(Hz)      (n_g)

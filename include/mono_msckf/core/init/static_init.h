@@ -1,9 +1,10 @@
 // Static initialization (paper 6.2, Algorithm 1): detect a still scene from the tracks, confirmed
 // by the IMU, then initialize the IMU state from the IMU samples of that still interval:
 //   b_g = mean gyro;  R_w_b = FromTwoVectors(mean accel, +z) (yaw free);  v = p = 0;  b_a = 0.
-// The mean over the whole interval (>= 1 s at 200 Hz) averages rotor vibration away (0.5 m/s^2
-// std -> ~0.035 m/s^2 on the mean, 0.2 deg of tilt); the vibration level is checked against a
-// limit so a platform carried by hand (moving, not vibrating) is not taken as still.
+// The mean over the whole interval (still_min_frames: 0.85 s at 20 Hz; longer, up to
+// still_max_window_s, when the IMU check made it wait) averages rotor vibration away (0.5 m/s^2 std
+// -> ~0.04 m/s^2 on the mean, 0.2 deg of tilt); the vibration level is checked against a limit so a
+// platform carried by hand (moving, not vibrating) is not taken as still.
 // Still-scene test (issue 10): a high quantile (still_displacement_quantile) of the per-track
 // displacements, frame to frame and since the track's first still frame, not the single largest:
 // under gain jitter or an exposure step a few of ~150 tracks jump by a pixel while the scene stands.
