@@ -113,6 +113,12 @@ TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
   const SimData clean = simulate(clean_so);
   EstimatorOptions eo = defaultSimEstimatorOptions(so);
   eo.max_reprojection_px = 1000.0;
+  // The test isolates the gate, so the divergence monitor is off. With the triangulation check off, a
+  // quarter of the tracks carries an outlier, and the monitor's NIS over the gate-tested features
+  // (rejected ones included) reached 4.7 per dof and reset the run. With the default triangulation
+  // check the same outliers do not trip it (test_health_monitor, "2 % outliers of 20 px": peak NIS
+  // 1.11 per dof).
+  eo.health_monitor.enabled = false;
   EstimatorOptions no_gate = eo;
   no_gate.chi2_multiplier = 1e9;
   const SimRunResult r = runEstimatorOnSim(d, eo, 5, true);
