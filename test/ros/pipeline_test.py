@@ -90,7 +90,7 @@ class PipelineTest(unittest.TestCase):
                     cls.diag["_message"] = s.message
                     cls.diag_initialized_seen |= cls.diag.get("initialized") == "True"
 
-    def play(self, rate, pause_at_s=None, pause_s=0.0, start_s=0.0):
+    def play(self, rate, pause_at_s=None, pause_s=0.0, start_s=0.0, imu_target=None):
         # --queue: rosbag play drops messages beyond its own outgoing queue (default 100) when a
         # subscriber falls behind; 5 s of IMU at 200 Hz
         # --delay: subscribers connect before the first message (else the start of the bag is lost).
@@ -104,16 +104,17 @@ class PipelineTest(unittest.TestCase):
             p.send_signal(signal.SIGCONT)
         self.assertEqual(p.wait(timeout=180), 0, "rosbag play failed")
         # The pipeline may still work through a backlog (5x on a busy machine): wait until the
-        # filter's IMU counter (diagnostics, 1 Hz) stops moving.
+        # filter's IMU counter (diagnostics, 1 Hz) stops moving, and has reached imu_target when one
+        # is given (a frame processed for seconds holds the counter still with samples queued).
         last, stable_since = None, time.time()
-        deadline = time.time() + 20.0
+        deadline = time.time() + 40.0
         while time.time() < deadline:
             time.sleep(0.5)
             with self.lock:
                 now = self.diag.get("imu samples")
             if now != last:
                 last, stable_since = now, time.time()
-            elif time.time() - stable_since > 2.5:
+            elif time.time() - stable_since > 2.5 and (imu_target is None or int(now or 0) >= imu_target):
                 break
         log("played %s at %.0fx in %.1f s wall" % (os.path.basename(self.bag), rate, time.time() - t0))
         return self.odom.take()
@@ -141,7 +142,7 @@ class PipelineTest(unittest.TestCase):
         t_first = self.first_image_time()
 
         # 1. 2x with a pause in the middle.
-        live2 = self.play(2.0, pause_at_s=7.0, pause_s=3.0)
+        live2 = self.play(2.0, pause_at_s=7.0, pause_s=3.0, imu_target=self.imu_count())
         log("2x run: %d odometry messages" % len(live2))
         self.assertGreater(len(live2), 100, "too few odometry messages at 2x")
         t_init = live2[0][0] - t_first
@@ -180,7 +181,7 @@ class PipelineTest(unittest.TestCase):
         log("ATE (SE(3)) of the live 2x run: %.4f m (bound %.2f m)" % (ate, ATE_BOUND_M))
 
         # 2. 5x: the time jump back resets both nodelets; the run must repeat.
-        live5 = self.play(5.0)
+        live5 = self.play(5.0, imu_target=int(diag.get("imu samples", "0")) + self.imu_count())
         self.imu_odom.take()
         log("5x run: %d odometry messages" % len(live5))
         with self.lock:
