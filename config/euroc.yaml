@@ -94,6 +94,10 @@ estimator:
   estimate_extrinsics: true          # estimate them online (in the error state) [bool]
   extrinsic_rot_std_rad: 0.005       # initial std of the extrinsic rotation [rad]
   extrinsic_pos_std_m: 0.005         # initial std of the extrinsic translation [m]
+  # Camera-IMU time offset t_d (on top of camera/timeshift_cam_imu_s: image taken at t_cam + shift + t_d)
+  estimate_time_offset: true         # estimate t_d online (cameras not hardware-synchronized) [bool]
+  time_offset_std_s: 0.01            # initial std of t_d [s]
+  max_time_offset_s: 0.1             # |t_d| beyond is implausible: reset to 0 with a warning [s]
   # Measurement model
   pixel_noise_std_px: 1.0            # std of one image coordinate [px]
   chi2_multiplier: 1.0               # feature gate: r' S^-1 r < multiplier * chi2_0.95(dof) [unitless]

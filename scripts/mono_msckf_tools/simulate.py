@@ -1,7 +1,7 @@
 """scripts/simulate: EuRoC-format synthetic sequence (ASL folder + ROS bag) with ground truth.
 
 Usage: scripts/simulate --trajectory NAME_OR_CSV --out DIR [--duration S] [--seed N] [--still S]
-                        [--no-noise] [--camera YAML] [more options: --help]
+                        [--no-noise] [--camera YAML] [--time-offset-ms X] [more options: --help]
 """
 import argparse
 import concurrent.futures
@@ -59,6 +59,12 @@ def parse_args(argv):
                         "exposure steps up to 0.25 (explicit options given as well win)")
     p.add_argument("--texture-size", type=int, default=2048, choices=(256, 512, 1024, 2048),
                    help="texture tile size in texels (smaller: faster start, coarser detail)")
+    p.add_argument("--time-offset-ms", type=float, default=0.0,
+                   help="unsynchronized camera: every image time stamp (cam0/data.csv, file names, "
+                        "bag header and record time) is this many ms later than the instant it was "
+                        "rendered at; IMU and ground truth keep the true clock. Kalibr's "
+                        "timeshift_cam_imu (t_imu = t_cam + shift) is then minus this; both are in "
+                        "simulation.json. Negative: stamped early. --hard does not change it")
     p.add_argument("--knot-spacing", type=float, default=0.1, help="trajectory spline knot spacing (s)")
     p.add_argument("--no-bag", action="store_true", help="write the ASL folder only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -125,13 +131,23 @@ def run(args):
         raise InputError(None, None, err)
     scene, renderer = build_world(traj, camera, args.seed, args.image_noise, args.texture_size)
 
+    if not np.isfinite(args.time_offset_ms):
+        raise InputError(None, None, "--time-offset-ms must be a finite number")
+    delay_ns = int(round(args.time_offset_ms * 1e6))  # whole nanoseconds
+
     # time grids: IMU at 200 Hz from t = 0, camera at its rate on the same clock
     n_imu = int(np.floor(traj.t_end_s * imu_opts.rate_hz + 1e-9)) + 1
     t_imu = np.arange(n_imu) / imu_opts.rate_hz
     st_imu = traj.t0_ns + np.rint(t_imu * 1e9).astype(np.int64)
     n_cam = int(np.floor(traj.t_end_s * camera.rate_hz + 1e-9)) + 1
     t_cam = np.arange(n_cam) / camera.rate_hz
-    st_cam = traj.t0_ns + np.rint(t_cam * 1e9).astype(np.int64)
+    # frame j is rendered (exposed) at t_cam[j] on the IMU clock and stamped delay_ns later
+    st_cam = traj.t0_ns + np.rint(t_cam * 1e9).astype(np.int64) + np.int64(delay_ns)
+    if st_cam.dtype != np.int64 or not np.all(np.diff(st_cam) > 0):
+        raise AssertionError("image stamps are not strictly increasing int64 nanoseconds")
+    if st_cam[0] < 0:
+        raise InputError(None, None, f"--time-offset-ms {args.time_offset_ms:g} puts the first image "
+                         f"stamp before 0 ns ({st_cam[0]})")
 
     imu = synthesize_imu(traj, t_imu, imu_opts, np.random.default_rng([args.seed, 3]), args.still)
     p_gt, v_gt = traj.position(t_imu), traj.velocity(t_imu)
@@ -207,6 +223,9 @@ def run(args):
         "imu_noise": imu_opts.noise, "vibration": args.vibration if imu_opts.noise else "off",
         "motion_blur_ms": args.motion_blur_ms, "gain_jitter": args.gain_jitter, "gain_steps": args.gain_steps,
         "gain_min": float(gains.min()), "gain_max": float(gains.max()),
+        # image stamp = exposure instant (IMU clock) + delay; Kalibr: t_imu = t_cam + timeshift
+        "image_stamp_delay_ns": delay_ns, "image_stamp_delay_s": delay_ns * 1e-9,
+        "true_timeshift_cam_imu_s": -delay_ns * 1e-9,
         "wall_time_s": time.time() - t_start}
     with open(os.path.join(args.out, "simulation.json"), "w") as f:
         json.dump(summary, f, indent=2)
@@ -226,6 +245,9 @@ def main(argv=None):
     print(f"scene        {s['scene']}")
     print(f"camera       {s['camera']}, renderer {s['render_kernel']} at {s['render_fps']:.1f} frames/s")
     print(f"wrote        {mav}/cam0/data/*.png ({s['frames']} images), cam0/data.csv, cam0/sensor.yaml")
+    if s["image_stamp_delay_ns"]:
+        print(f"time offset  image stamps {s['image_stamp_delay_s'] * 1e3:g} ms after the exposure "
+              f"(true timeshift_cam_imu {s['true_timeshift_cam_imu_s']:+g} s)")
     print(f"wrote        {mav}/imu0/data.csv ({s['imu_samples']} samples, noise "
           f"{'on' if s['imu_noise'] else 'off'}, vibration {s['vibration']}), imu0/sensor.yaml")
     print(f"wrote        {mav}/state_groundtruth_estimate0/data.csv, body.yaml")

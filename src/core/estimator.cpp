@@ -70,6 +70,7 @@ struct Estimator::Impl {
     monitor.reset();
     state = FilterState();
     state.estimate_extrinsics = opt.estimate_extrinsics;
+    state.estimate_time_offset = opt.estimate_time_offset;
     state.use_fej = opt.use_fej;
     state.extrinsics = opt.extrinsics;
     initialized = false;
@@ -89,11 +90,16 @@ struct Estimator::Impl {
     state.v_fej = x.v_b_in_w;
     state.p_fej = x.p_b_in_w;
     state.clones.clear();
+    state.time_offset_s = 0.0;
     state.P = Eigen::MatrixXd::Zero(state.cloneStart(), state.cloneStart());
     state.P.topLeftCorner<15, 15>() = P_imu;
     if (state.estimate_extrinsics) {
       state.P.block<3, 3>(15, 15) = Mat3::Identity() * opt.extrinsic_rot_std_rad * opt.extrinsic_rot_std_rad;
       state.P.block<3, 3>(18, 18) = Mat3::Identity() * opt.extrinsic_pos_std_m * opt.extrinsic_pos_std_m;
+    }
+    if (state.estimate_time_offset) {
+      const int i = state.timeOffsetIndex();
+      state.P(i, i) = opt.time_offset_std_s * opt.time_offset_std_s;
     }
     features.clear();
     monitor.reset();
@@ -107,6 +113,13 @@ struct Estimator::Impl {
     out->initialized = initialized;
     out->state = state.imu;
     out->extrinsics = state.extrinsics;
+    out->time_offset_s = state.time_offset_s;
+    out->time_offset_std_s = 0.0;
+    out->time_offset_resets = time_offset_resets;
+    if (initialized && state.estimate_time_offset && state.consistent()) {
+      const int i = state.timeOffsetIndex();
+      out->time_offset_std_s = std::sqrt(std::max(0.0, state.P(i, i)));
+    }
     if (initialized && state.P.rows() >= 15) out->P_imu = state.P.topLeftCorner<15, 15>();
     else out->P_imu.setZero();
     out->clones = static_cast<int>(state.clones.size());
@@ -119,6 +132,10 @@ struct Estimator::Impl {
   void startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, const std::string& message,
                     EstimatorOutput* out);
   void updateWithTracks(EstimatorOutput* out);
+  void augmentAtImageTime();
+  bool keepTimeOffsetPlausible(std::string* warning);
+  // IMU time of a frame: its stamp (already shifted by the configured timeshift) plus t_d.
+  double imuTime(const FeatureFrame& f) const { return f.t_s + state.time_offset_s; }
   void drainPending();
   Health monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats);
 
@@ -143,6 +160,7 @@ struct Estimator::Impl {
   double last_frame_t = -1e300;
   std::uint64_t next_clone_id = 0;
   double last_wait_log_t = -1e300;
+  int time_offset_resets = 0;
   std::deque<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
 };
@@ -150,7 +168,7 @@ struct Estimator::Impl {
 void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P,
                                    const std::string& message, EstimatorOutput* out) {
   startFilter(x, P);
-  augmentClone(next_clone_id, &state);
+  augmentAtImageTime();
   features.addFrame(next_clone_id, f);
   ++next_clone_id;
   dynamic_window.clear();
@@ -323,7 +341,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   const auto t_total = Clock::now();
   auto t0 = Clock::now();
   std::string why;
-  if (!propagateTo(propagator, imu, f.t_s, &state, &why)) {
+  if (!propagateTo(propagator, imu, imuTime(f), &state, &why)) {
     // The state cannot move past an IMU gap: the filter has lost track of time.
     diverged = true;
     out->health = Health::kDiverged;
@@ -336,12 +354,13 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   out->timings.propagate_ms = msSince(t0);
 
   t0 = Clock::now();
-  augmentClone(next_clone_id, &state);
+  augmentAtImageTime();
   features.addFrame(next_clone_id, f);
   ++next_clone_id;
   out->timings.augment_ms = msSince(t0);
 
   updateWithTracks(out);
+  keepTimeOffsetPlausible(warning);
   if (frameLooksStill(f, opt.zupt)) {
     t0 = Clock::now();
     out->zupt_applied = zeroVelocityUpdate(opt.zupt, chi2, &state) == ZuptResult::kApplied;
@@ -380,8 +399,31 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   return out->health != Health::kDiverged;
 }
 
+void Estimator::Impl::augmentAtImageTime() {
+  Vec3 omega_b = Vec3::Zero();
+  ImuSample at;
+  if (state.estimate_time_offset && imu.interpolate(state.imu.t_s, &at)) omega_b = at.gyro_rad_s - state.imu.bg_rad_s;
+  augmentClone(next_clone_id, &state, omega_b);
+}
+
+bool Estimator::Impl::keepTimeOffsetPlausible(std::string* warning) {
+  if (!state.estimate_time_offset || std::fabs(state.time_offset_s) <= opt.max_time_offset_s) return true;
+  std::ostringstream os;
+  os << "time offset estimate " << 1e3 * state.time_offset_s << " ms is beyond max_time_offset_s ("
+     << 1e3 * opt.max_time_offset_s << " ms): reset to 0 (the configured timeshift), its prior restored";
+  setWarning(warning, os.str());
+  // Dropping its correlations keeps P positive semidefinite (a block-diagonal split of a PSD matrix).
+  const int i = state.timeOffsetIndex();
+  state.time_offset_s = 0.0;
+  state.P.row(i).setZero();
+  state.P.col(i).setZero();
+  state.P(i, i) = opt.time_offset_std_s * opt.time_offset_std_s;
+  ++time_offset_resets;
+  return false;
+}
+
 void Estimator::Impl::drainPending() {
-  while (!pending.empty() && !imu.empty() && imu.back().t_s >= pending.front().t_s) {
+  while (!pending.empty() && !imu.empty() && imu.back().t_s >= imuTime(pending.front())) {
     EstimatorOutput o;
     std::string w;
     processFrame(pending.front(), &o, &w);
@@ -431,11 +473,11 @@ bool Estimator::addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std
     setWarning(warning, "frame timestamp not increasing (duplicate or out of order): frame dropped");
     return false;
   }
-  if (!m.imu.empty() && frame.t_s < m.imu.front().t_s && m.initialized) {
+  if (!m.imu.empty() && m.imuTime(frame) < m.imu.front().t_s && m.initialized) {
     setWarning(warning, "frame older than the buffered IMU: frame dropped");
     return false;
   }
-  if (m.initialized && !(frame.t_s > m.state.imu.t_s)) {
+  if (m.initialized && !(m.imuTime(frame) > m.state.imu.t_s)) {
     setWarning(warning, "frame not newer than the filter state: frame dropped");
     return false;
   }
@@ -446,7 +488,7 @@ bool Estimator::addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std
     m.pending.pop_front();
     setWarning(warning, "a frame waited too long for its IMU and was dropped");
   }
-  if (m.imu.empty() || m.imu.back().t_s < frame.t_s || !m.pending.empty()) {
+  if (m.imu.empty() || m.imu.back().t_s < m.imuTime(frame) || !m.pending.empty()) {
     m.pending.push_back(frame);
     out->frame_processed = false;
     if (warning && warning->empty()) *warning = "frame queued until its IMU arrives";

@@ -36,6 +36,8 @@ std::string EstimatorOptions::validate() const {
   if (!extrinsics.p_c_in_b.allFinite()) return "extrinsics.p_c_in_b must be finite";
   if (!pos(extrinsic_rot_std_rad)) return "extrinsic_rot_std_rad must be > 0";
   if (!pos(extrinsic_pos_std_m)) return "extrinsic_pos_std_m must be > 0";
+  if (!pos(time_offset_std_s)) return "time_offset_std_s must be > 0";
+  if (!pos(max_time_offset_s)) return "max_time_offset_s must be > 0";
   if (!pos(focal_length_px)) return "focal_length_px must be > 0";
   if (!pos(pixel_noise_std_px)) return "pixel_noise_std_px must be > 0";
   if (!pos(chi2_multiplier)) return "chi2_multiplier must be > 0";
@@ -112,6 +114,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  p_c_in_b [m]: " << extrinsics.p_c_in_b.transpose() << "\n"
      << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
      << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
+     << "  estimate_time_offset: " << estimate_time_offset << "  time_offset_std_s: " << time_offset_std_s
+     << "  max_time_offset_s: " << max_time_offset_s << "\n"
      << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px
      << "  chi2_multiplier: " << chi2_multiplier << "  use_fej: " << use_fej << "\n"
      << "  max_clones: " << max_clones << "  max_track_length: " << max_track_length

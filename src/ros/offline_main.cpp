@@ -290,6 +290,11 @@ class OfflineRun {
     std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
                 args_.out.c_str(), args_.out.c_str());
     std::printf("health: %zu frames degraded (health monitor)\n", frames_degraded_);
+    if (cfg_.estimator.estimate_time_offset)
+      std::printf("time offset: timeshift_cam_imu %.3f ms = configured %.3f ms + estimate %.3f ms (std %.3f ms, "
+                  "%d implausible resets)\n",
+                  1e3 * (cfg_.timeshift_cam_imu_s + time_offset_s_), 1e3 * cfg_.timeshift_cam_imu_s, 1e3 * time_offset_s_,
+                  1e3 * time_offset_std_s_, time_offset_resets_);
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
@@ -344,7 +349,8 @@ class OfflineRun {
       return;
     }
     if (frames_ == 0) first_t_ = t;
-    feedImuUpTo(t);
+    // A frame taken after its stamp (t_d > 0) needs the IMU up to stamp + t_d.
+    feedImuUpTo(t + std::max(0.0, time_offset_s_));
 
     FrameTiming ft;
     ft.t_s = t;
@@ -391,6 +397,11 @@ class OfflineRun {
       return;
     }
     if (out.health == Health::kDegraded) ++frames_degraded_;
+    if (out.initialized) {
+      time_offset_s_ = out.time_offset_s;
+      time_offset_std_s_ = out.time_offset_std_s;
+      time_offset_resets_ = out.time_offset_resets;
+    }
     if (out.initialized) traj_.write(out.state, out.P_imu);
     if (ft) {
       ft->be = out.timings;
@@ -413,6 +424,8 @@ class OfflineRun {
   std::size_t frames_degraded_ = 0;  // frames the health monitor marked kDegraded (symptom, no reset)
   std::size_t warnings_printed_ = 0;
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
+  double time_offset_s_ = 0.0, time_offset_std_s_ = 0.0;  // t_d of the last output
+  int time_offset_resets_ = 0;
   std::vector<double> fe_ms_, be_ms_;
   Clock::time_point run_start_;
   std::string read_error_;

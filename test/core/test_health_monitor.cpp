@@ -170,6 +170,8 @@ namespace {
 
 struct RunSummary {
   double t_first_degraded = NAN, t_diverged = NAN;  // data time after the fault (clean: after the start)
+  double imu_t_first_degraded = NAN, imu_t_diverged = NAN;
+  double final_time_offset_s = 0.0;  // the t_d estimate at the end (a fault drags it)
   int degraded_frames = 0, diverged_frames = 0, frames = 0;
   bool degraded_before_fault = false, gap_between = false;
   std::string first_message, diverged_message;
@@ -214,7 +216,8 @@ RunSummary runMonitored(const SimData& d, const EstimatorOptions& eo, unsigned s
   const HealthMonitorOptions& h = eo.health_monitor;
   double sum_ms = 0.0;
   for (std::size_t f = 1; f < d.frames.size(); ++f) {
-    feedImuUpTo(d.frames[f].t_s);
+    // IMU ahead of the stamp: with t_d estimated a frame may need it up to stamp + t_d.
+    feedImuUpTo(d.frames[f].t_s + (eo.estimate_time_offset ? eo.max_time_offset_s : 0.0));
     EstimatorOutput out;
     est.addFeatures(d.frames[f], &out, &w);
     const double t = out.frame_t_s - t_fault;
@@ -234,12 +237,14 @@ RunSummary runMonitored(const SimData& d, const EstimatorOptions& eo, unsigned s
       ++s.degraded_frames;
       if (std::isnan(s.t_first_degraded)) {
         s.t_first_degraded = t;
+        s.imu_t_first_degraded = out.state.t_s;
         s.first_message = out.health_message;
       }
       if (t < 0.0) s.degraded_before_fault = true;
     } else if (out.health == Health::kDiverged) {
       ++s.diverged_frames;
       s.t_diverged = t;
+      s.imu_t_diverged = out.state.t_s;
       s.diverged_message = out.health_message;
       break;
     } else if (!std::isnan(s.t_first_degraded)) {
@@ -247,6 +252,7 @@ RunSummary runMonitored(const SimData& d, const EstimatorOptions& eo, unsigned s
     }
   }
   s.mean_total_ms = s.frames > 0 ? sum_ms / s.frames : 0.0;
+  s.final_time_offset_s = est.filterState().time_offset_s;
   return s;
 }
 
@@ -286,6 +292,9 @@ struct Fault {
   const char* name;
   std::function<void(double, SimData*)> inject;
   double must_diverge_within_s;  // the requirement (3 s) or, for the weaker faults, the measured bound
+  // The weakest fault may be absorbed (t_d and the extrinsics take part of it) at one phase: then it
+  // must at least have raised the WARN, within 1 s.
+  bool may_stay_degraded = false;
 };
 
 constexpr double kDegToRad = M_PI / 180.0;
@@ -333,7 +342,7 @@ const std::vector<Fault>& faults() {
       {"camera turned 8 deg about its optical axis",
        [](double t, SimData* d) { rotateCameraFrom(t, Vec3(0.0, 0.0, 8.0 * kDegToRad), d); }, 4.5},
       {"camera turned 5 deg about its optical axis",
-       [](double t, SimData* d) { rotateCameraFrom(t, Vec3(0.0, 0.0, 5.0 * kDegToRad), d); }, 7.0},
+       [](double t, SimData* d) { rotateCameraFrom(t, Vec3(0.0, 0.0, 5.0 * kDegToRad), d); }, 7.0, true},
       {"gyroscope scale 1.10", [](double t, SimData* d) { scaleImuFrom(t, 1.10, 1.0, d); }, 4.5},
   };
   return f;
@@ -347,24 +356,35 @@ TEST(HealthMonitorSim, InjectedFaultsWarnThenDivergeWithinBound) {
     const std::vector<RunSummary> runs = runFault(fault, true, kFaultPhases);
     std::vector<double> warn, div;
     double nis = 0.0, reject = 0.0;
+    int absorbed = 0;
     for (std::size_t k = 0; k < runs.size(); ++k) {
       const RunSummary& s = runs[k];
       SCOPED_TRACE(std::string(fault.name) + ", phase " + std::to_string(k));
       std::printf("[fault]   %s, phase %zu: WARN after %.2f s, kDiverged after %.2f s; peak NIS %.2f per dof, "
-                  "peak gate rejection %.2f\n",
-                  fault.name, k, s.t_first_degraded, s.t_diverged, s.max_nis, s.max_reject);
+                  "peak gate rejection %.2f; t_d estimate at the end %+.2f ms\n",
+                  fault.name, k, s.t_first_degraded, s.t_diverged, s.max_nis, s.max_reject, 1e3 * s.final_time_offset_s);
       EXPECT_FALSE(s.degraded_before_fault) << s.first_message;
+      if (fault.may_stay_degraded && std::isnan(s.t_diverged)) {
+        EXPECT_LE(s.t_first_degraded, 1.0) << "neither kDiverged nor a WARN within 1 s of the fault";
+        ++absorbed;
+        continue;
+      }
       EXPECT_LE(s.t_diverged, fault.must_diverge_within_s) << "kDiverged after the fault: never or too late";
       if (std::isnan(s.t_diverged)) continue;
       // kDiverged is the end of a warning that lasted diverged_after_s.
       EXPECT_FALSE(s.gap_between);
-      EXPECT_NEAR(s.t_diverged - s.t_first_degraded, diverged_after_s, 1e-3);
+      // On the monitor's clock (the IMU's, stamp + t_d: the estimated t_d moves under a fault), at
+      // the first frame once diverged_after_s have passed.
+      const double degraded_for_s = s.imu_t_diverged - s.imu_t_first_degraded;
+      EXPECT_GE(degraded_for_s, diverged_after_s - 1e-6);
+      EXPECT_LT(degraded_for_s, diverged_after_s + 1.0 / FeatureSimOptions().cam_rate_hz);
       EXPECT_NE(s.diverged_message.find("(health_max_"), std::string::npos) << s.diverged_message;
       warn.push_back(s.t_first_degraded);
       div.push_back(s.t_diverged);
       nis = std::max(nis, s.max_nis);
       reject = std::max(reject, s.max_reject);
     }
+    EXPECT_LE(absorbed, 1) << fault.name << ": kDiverged at most at one phase missing";
     if (!runs.empty()) std::printf("[fault]   e.g. \"%s\"\n", runs[0].diverged_message.c_str());
     if (warn.empty()) continue;
     std::printf("[fault] %-44s %zu phases: WARN after %.2f-%.2f s, kDiverged after %.2f-%.2f s of data; peak NIS %.2f "

@@ -113,7 +113,7 @@ SimData simulate(const FeatureSimOptions& o) {
     const TrajectorySample ts = traj.at(t);
     const Mat3 R = ts.q_w_b.toRotationMatrix();
     FeatureFrame frame;
-    frame.t_s = t;
+    frame.t_s = t + o.image_stamp_delay_s;
     double max_disp = -1.0;
     int tracked = 0;
     std::vector<Track> kept;

@@ -22,6 +22,9 @@ struct FeatureSimOptions {
   double imu_rate_hz = 200.0;
   double cam_rate_hz = 20.0;
   double cam_time_offset_s = 0.0013;   // frames fall between IMU samples (exercises interpolation)
+  double image_stamp_delay_s = 0.0;    // frames are stamped this much after their exposure (a camera
+                                       //   not hardware-synchronized: true t_d = -delay); truth stays
+                                       //   at the exposure time
   int features_per_frame = 150;
   int num_landmarks = 2000;
   Vec3 room_min = Vec3(-6.0, -6.0, -0.5);   // m

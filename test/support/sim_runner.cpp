@@ -57,7 +57,8 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
   int n = 0;
   Vec3 prev_p = d.frame_truth.front().p_b_in_w;
   for (std::size_t f = 1; f < d.frames.size(); ++f) {
-    feedImuUpTo(d.frames[f].t_s);
+    // IMU ahead of the stamp: a frame taken later than its stamp (t_d > 0) needs it.
+    feedImuUpTo(d.frames[f].t_s + (eo.estimate_time_offset ? eo.max_time_offset_s : 0.0));
     EstimatorOutput out;
     const bool ok = est.addFeatures(d.frames[f], &out, &w);
     if (!ok || out.health == Health::kDiverged) {
@@ -65,7 +66,8 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
       res.message = out.health_message + " / " + w;
       break;
     }
-    const ImuState& gt = d.frame_truth[f];
+    // The estimate is at the frame's IMU time, stamp + t_d estimate.
+    const ImuState gt = truthAt(d, out.state.t_s);
     res.path_length_m += (gt.p_b_in_w - prev_p).norm();
     prev_p = gt.p_b_in_w;
     const Vec3 dth = (gt.q_w_b * out.state.q_w_b.inverse()).log();
@@ -87,6 +89,10 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
     res.mean_rejected_parallax += out.rejected_parallax;
     res.mean_rejected_gate += out.rejected_gate;
     ms += out.timings.total_ms;
+    res.final_time_offset_s = out.time_offset_s;
+    res.final_time_offset_std_s = out.time_offset_std_s;
+    res.time_offset_s.push_back(out.time_offset_s);
+    res.time_offset_resets = out.time_offset_resets;
     res.timings.push_back(out.timings);
     ++n;
   }

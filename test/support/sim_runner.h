@@ -27,6 +27,9 @@ struct SimRunResult {
   double mean_features_used = 0.0;
   double mean_candidates = 0.0, mean_rejected_tri = 0.0, mean_rejected_parallax = 0.0, mean_rejected_gate = 0.0;
   double mean_total_ms = 0.0;
+  double final_time_offset_s = 0.0, final_time_offset_std_s = 0.0;   // t_d estimate at the end
+  std::vector<double> time_offset_s;                                   // per frame
+  int time_offset_resets = 0;                                          // implausible t_d reset
   std::vector<BackendTimings> timings;
 };
 

@@ -55,6 +55,9 @@ struct EstimatorOutput {
   std::string health_message;
   ImuState state;                                   // at the frame time
   Extrinsics extrinsics;
+  double time_offset_s = 0.0;                       // t_d estimate (filter/state.h), on top of the
+  double time_offset_std_s = 0.0;                   //   configured timeshift; std 0 when not estimated
+  int time_offset_resets = 0;                       // implausible t_d reset to 0 (since construction)
   Eigen::Matrix<double, 15, 15> P_imu;              // IMU error-state covariance [dth dv dp dbg dba]
   int features_used = 0;                            // in this frame's update
   std::vector<Vec3> points_in_w;                    // points triangulated this frame

@@ -37,6 +37,13 @@ struct EstimatorOptions {
   double extrinsic_rot_std_rad = 0.005;         // initial std of dtheta_bc (body-frame error)
   double extrinsic_pos_std_m = 0.005;           // initial std of p_c_in_b
 
+  // --- Camera-IMU time offset (filter/state.h: t_d, on top of the configured timeshift) ---------
+  bool estimate_time_offset = true;             // false: t_d fixed at 0, not in the error state
+  double time_offset_std_s = 0.01;              // initial std of t_d (a camera not hardware-
+                                                //   synchronized is typically a few ms off)
+  double max_time_offset_s = 0.1;               // |t_d| beyond this is implausible: t_d is reset to 0
+                                                //   (the configured timeshift) with a warning
+
   // --- Measurement model ------------------------------------------------------------------------
   double focal_length_px = 460.0;               // converts pixel figures to normalized coordinates
   double pixel_noise_std_px = 1.0;              // std of one image coordinate

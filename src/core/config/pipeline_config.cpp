@@ -222,6 +222,9 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/estimate_extrinsics", &e->estimate_extrinsics);
   r->required("estimator/extrinsic_rot_std_rad", &e->extrinsic_rot_std_rad);
   r->required("estimator/extrinsic_pos_std_m", &e->extrinsic_pos_std_m);
+  r->required("estimator/estimate_time_offset", &e->estimate_time_offset);
+  r->required("estimator/time_offset_std_s", &e->time_offset_std_s);
+  r->required("estimator/max_time_offset_s", &e->max_time_offset_s);
 
   r->required("estimator/pixel_noise_std_px", &e->pixel_noise_std_px);
   r->required("estimator/chi2_multiplier", &e->chi2_multiplier);

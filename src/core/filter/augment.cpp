@@ -57,7 +57,7 @@ bool propagateTo(const ImuPropagator& propagator, const ImuBuffer& imu, double t
   return true;
 }
 
-void augmentClone(std::uint64_t id, FilterState* s) {
+void augmentClone(std::uint64_t id, FilterState* s, const Vec3& omega_b) {
   const int n = s->dim();
   Clone c;
   c.id = id;
@@ -66,15 +66,24 @@ void augmentClone(std::uint64_t id, FilterState* s) {
   c.p_b_in_w = s->imu.p_b_in_w;
   c.q_w_b_fej = c.q_w_b;
   c.p_b_in_w_fej = c.p_b_in_w;
+  // J P (6 x n): rows dtheta (0..2) and dp (6..8) of the IMU block, plus the t_d column's share.
+  Eigen::Matrix<double, 6, Eigen::Dynamic> JP(6, n);
+  JP.topRows<3>() = s->P.middleRows<3>(kErrTheta);
+  JP.bottomRows<3>() = s->P.middleRows<3>(kErrPos);
+  Eigen::Matrix<double, 6, 1> d_pose_d_td = Eigen::Matrix<double, 6, 1>::Zero();
+  if (s->estimate_time_offset) {
+    d_pose_d_td << c.q_w_b.toRotationMatrix() * omega_b, s->imu.v_b_in_w;
+    JP.noalias() += d_pose_d_td * s->P.row(s->timeOffsetIndex());
+  }
+  // J P J^T = (J P) J^T: the same column selection applied to J P.
+  Eigen::Matrix<double, 6, 6> JPJt;
+  JPJt.leftCols<3>() = JP.middleCols<3>(kErrTheta);
+  JPJt.rightCols<3>() = JP.middleCols<3>(kErrPos);
+  if (s->estimate_time_offset) JPJt.noalias() += JP.col(s->timeOffsetIndex()) * d_pose_d_td.transpose();
   s->P.conservativeResize(n + 6, n + 6);
-  // J P: rows dtheta (0..2) and dp (6..8) of the IMU block.
-  s->P.block(n, 0, 3, n) = s->P.block(kErrTheta, 0, 3, n);
-  s->P.block(n + 3, 0, 3, n) = s->P.block(kErrPos, 0, 3, n);
-  s->P.block(0, n, n, 6) = s->P.block(n, 0, 6, n).transpose();
-  s->P.block<3, 3>(n, n) = s->P.block<3, 3>(kErrTheta, kErrTheta);
-  s->P.block<3, 3>(n, n + 3) = s->P.block<3, 3>(kErrTheta, kErrPos);
-  s->P.block<3, 3>(n + 3, n) = s->P.block<3, 3>(kErrPos, kErrTheta);
-  s->P.block<3, 3>(n + 3, n + 3) = s->P.block<3, 3>(kErrPos, kErrPos);
+  s->P.block(n, 0, 6, n) = JP;
+  s->P.block(0, n, n, 6) = JP.transpose();
+  s->P.block<6, 6>(n, n) = 0.5 * (JPJt + JPJt.transpose());
   s->clones.push_back(c);
 }
 

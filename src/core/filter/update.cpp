@@ -142,7 +142,7 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
   }
   // Active 6-column blocks (the stacked matrix skips columns no feature touches, the IMU block
   // included: the camera does not observe it directly).
-  const int c0 = s->extrinsicIndex();  // first non-IMU column (extrinsics or the first clone)
+  const int c0 = kImuErrorDim;  // first non-IMU column (extrinsics, t_d or the first clone)
   const int n_non_imu = s->dim() - c0;
   int rows = 0;
   for (const auto& f : features) rows += static_cast<int>(f.r.size());

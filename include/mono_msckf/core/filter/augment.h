@@ -26,9 +26,12 @@ struct AccumulatedTransition {
 bool propagateTo(const ImuPropagator& propagator, const ImuBuffer& imu, double t_s, FilterState* s,
                  std::string* why);
 
-// Appends a clone of the current IMU pose (s->imu must already be at the image time). The clone
-// error is [dtheta, dp] of the IMU, so the Jacobian J = [I 0 0 0 0; 0 0 I 0 0] on the IMU block and
-// the new rows of P are J P: P_new = [P, P J^T; J P, J P J^T].
-void augmentClone(std::uint64_t id, FilterState* s);
+// Appends a clone of the current IMU pose (s->imu must already be at the image time t_cam + t_d).
+// The clone error is [dtheta, dp] of the IMU plus, when t_d is estimated, the pose change an error
+// of t_d makes: the true clone is the pose at t_cam + t_d + dt_d, i.e. dtheta += R_w_b omega_b dt_d
+// and dp += v dt_d. So J = [I 0 0 0 0 | 0 | R_w_b omega_b; 0 0 I 0 0 | 0 | v] (IMU | extrinsics |
+// t_d) and P_new = [P, P J^T; J P, J P J^T]. omega_b: the bias-corrected body angular rate at the
+// image time (unused when t_d is not estimated).
+void augmentClone(std::uint64_t id, FilterState* s, const Vec3& omega_b = Vec3::Zero());
 
 }  // namespace mono_msckf

@@ -1,14 +1,20 @@
 // Filter state (paper eq. 76) and the layout of its error-state covariance (eq. 77).
 //
-// Error-state order:  [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | clone_1 (dtheta dp) ... ]
-//                       0      3  6  9   12     15        18          15 (+6 if extrinsics estimated)
+// Error-state order:  [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | dt_d | clone_1 (dtheta dp) ... ]
+//                       0      3  6  9   12     15        18          21     15 (+6 if extrinsics,
+//                                                                              +1 if t_d estimated)
 //  * IMU and clone rotation errors are world-frame (left) errors: R_true = (I + [dtheta x]) R_est
 //    (math/quaternion.h).
 //  * Extrinsic rotation error is a BODY-frame (left) error of R_b_c: R_b_c_true = (I + [dtheta_bc x])
 //    R_b_c_est, i.e. q_b_c_true = dq(dtheta_bc) (x) q_b_c_est. p_c_in_b is additive.
 //  * A clone is the IMU (body) pose at an image timestamp; the camera pose follows from the
 //    extrinsics, so extrinsic errors enter every camera pose through the measurement Jacobian.
-//  * When extrinsics are fixed (not estimated) their 6 columns do not exist and clones start at 15.
+//  * t_d is the camera-IMU time offset [s] left after the configured timeshift_cam_imu: an image
+//    stamped t_cam was taken at IMU time t_cam + t_d (Kalibr's sign). dt_d is additive. The camera
+//    measurement does not depend on t_d directly: a clone is the body pose at t_cam + t_d, so at
+//    augmentation it inherits d(pose)/d(t_d) = (R_w_b omega_b, v) and its correlation with t_d
+//    (filter/augment.h); the update then moves t_d through that correlation.
+//  * When extrinsics (or t_d) are fixed, their columns do not exist and the following blocks move up.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +42,8 @@ struct FilterState {
   ImuState imu;
   Extrinsics extrinsics;
   bool estimate_extrinsics = true;
+  double time_offset_s = 0.0;  // t_d: stays 0 when not estimated
+  bool estimate_time_offset = false;
   std::vector<Clone> clones;   // oldest first
   Eigen::MatrixXd P;           // error-state covariance, dim() x dim()
   // FEJ: velocity and position of the IMU at imu.t_s as predicted before the last update; the
@@ -45,7 +53,9 @@ struct FilterState {
   Vec3 p_fej = Vec3::Zero();
 
   int extrinsicIndex() const { return kImuErrorDim; }            // valid only if estimate_extrinsics
-  int cloneStart() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }
+  // Also the first non-IMU column when extrinsics are fixed.
+  int timeOffsetIndex() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }  // if estimated
+  int cloneStart() const { return timeOffsetIndex() + (estimate_time_offset ? 1 : 0); }
   int cloneIndex(int k) const { return cloneStart() + 6 * k; }   // dtheta of clone k, dp at +3
   int dim() const { return cloneStart() + 6 * static_cast<int>(clones.size()); }
   // Index of the clone with this id, or -1 (clones are sorted by id).
@@ -61,7 +71,7 @@ struct CameraPose {
 CameraPose cameraPose(const Clone& c, const Extrinsics& e);
 
 // Applies an error-state correction dx (size dim()) to the nominal state (Hamilton, world-frame
-// rotation error for IMU and clones, body-frame for the extrinsic rotation).
+// rotation error for IMU and clones, body-frame for the extrinsic rotation, additive t_d).
 void injectErrorState(const Eigen::VectorXd& dx, FilterState* s);
 
 // Removes clone k: its rows and columns leave the covariance.
