@@ -80,7 +80,7 @@ esac
 # instead of as a ModuleNotFoundError deep in a rostest log.
 if [ "$quick" = 0 ]; then
   for mod in rospy rostest tf2_ros diagnostic_msgs.msg nodelet.srv std_srvs.srv nav_msgs.msg \
-             sensor_msgs.msg rosgraph_msgs.msg mono_msckf.msg; do
+             sensor_msgs.msg geometry_msgs.msg rosgraph_msgs.msg mono_msckf.msg; do
     /usr/bin/python3 -c "import $mod" 2>/dev/null || { log "python module $mod missing for the rostests (scripts/setup.sh must install it)"; exit 1; }
   done
 fi

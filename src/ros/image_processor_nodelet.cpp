@@ -38,6 +38,7 @@ void ImageProcessorNodelet::onInit() {
   debug_pub_ = it_->advertise("tracking_image", 2);
   imu_sub_ = nh.subscribe("imu", static_cast<uint32_t>(ros_.imu_queue_size), &ImageProcessorNodelet::imuCallback, this,
                           ros::TransportHints().tcpNoDelay());
+  gyro_bias_sub_ = nh.subscribe("gyro_bias", 10, &ImageProcessorNodelet::gyroBiasCallback, this);
   image_sub_ = it_->subscribe("image", static_cast<uint32_t>(ros_.image_queue_size),
                               &ImageProcessorNodelet::imageCallback, this);
   running_ = true;
@@ -61,6 +62,16 @@ void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
   processReadyLocked();
+}
+
+void ImageProcessorNodelet::gyroBiasCallback(const geometry_msgs::Vector3StampedConstPtr& msg) {
+  const Vec3 bg(msg->vector.x, msg->vector.y, msg->vector.z);
+  if (!bg.allFinite()) return;  // the back-end never publishes one; a foreign publisher might
+  std::lock_guard<std::mutex> lock(gyro_bias_mutex_);
+  gyro_bias_.addEstimate(msg->header.stamp.toSec(), bg);
+  if (++gyro_bias_msgs_ == 1)
+    NODELET_INFO("gyro bias from the back-end: %.4f %.4f %.4f rad/s (rotation prediction corrected from now on)", bg.x(),
+                 bg.y(), bg.z());
 }
 
 void ImageProcessorNodelet::drainImuLocked() {
@@ -195,6 +206,10 @@ void ImageProcessorNodelet::processLocked(const PendingImage& p) {
   try {
     if (static_cast<int>(++images_processed_) == ros_.test_throw_at_image)
       throw std::runtime_error("fault injected by ros/test_throw_at_image");
+    {
+      std::lock_guard<std::mutex> lock(gyro_bias_mutex_);
+      frontend_->setGyroBias(gyro_bias_.biasForFrame(p.t_s));
+    }
     ok = frontend_->process(p.image->image, p.t_s, &frame, &warning);
   } catch (const std::exception& e) {
     // An OpenCV or allocation failure inside the front-end must not take the manager down; its

@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <geometry_msgs/Vector3Stamped.h>
 #include <pluginlib/class_list_macros.hpp>
 
 #include "mono_msckf/ros/conversions.h"
@@ -49,6 +50,7 @@ void MsckfNodelet::onInit() {
   if (ros_.publish_imu_rate_odom) odom_imu_pub_ = nh.advertise<nav_msgs::Odometry>("odom_imu_rate", 200);
   path_pub_ = nh.advertise<nav_msgs::Path>("path", 2);
   points_pub_ = nh.advertise<sensor_msgs::PointCloud2>("points", 10);
+  gyro_bias_pub_ = nh.advertise<geometry_msgs::Vector3Stamped>("gyro_bias", 10);
   tf_.reset(new tf2_ros::TransformBroadcaster());
   reset_srv_ = pnh.advertiseService("reset", &MsckfNodelet::resetService, this);
 
@@ -232,6 +234,15 @@ void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
   nav_msgs::OdometryPtr odom(new nav_msgs::Odometry);
   stateToOdometry(s, out.P_imu, last_gyro_, gyro_var_, ros_.world_frame, ros_.imu_frame, odom.get());
   odom_pub_.publish(odom);
+  // The front-end seeds KLT and steers the ORB pattern with the gyro: without the bias (EuRoC's z
+  // axis: ~0.08 rad/s, 0.2 deg per frame) the prediction is off by it.
+  geometry_msgs::Vector3StampedPtr bias(new geometry_msgs::Vector3Stamped);
+  bias->header.stamp = ros::Time(out.frame_t_s);  // the frame's time as the front-end knows it
+  bias->header.frame_id = ros_.imu_frame;
+  bias->vector.x = s.bg_rad_s.x();
+  bias->vector.y = s.bg_rad_s.y();
+  bias->vector.z = s.bg_rad_s.z();
+  gyro_bias_pub_.publish(bias);
 
   geometry_msgs::PoseStamped pose;
   pose.header = odom->header;

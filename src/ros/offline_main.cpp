@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/sequence_reader.h"
 #include "mono_msckf/ros/trajectory_writer.h"
@@ -356,6 +357,7 @@ class OfflineRun {
     ft.t_s = t;
     FeatureFrame frame;
     std::string warning;
+    frontend_->setGyroBias(gyro_bias_.biasForFrame(t));
     auto t0 = Clock::now();
     const bool have_frame = frontend_->process(item.gray, t, &frame, &warning);
     ft.frontend_ms = msSince(t0);
@@ -398,6 +400,9 @@ class OfflineRun {
     }
     if (out.health == Health::kDegraded) ++frames_degraded_;
     if (out.initialized) {
+      // The front-end's rotation prediction (KLT seeds, gyro-steered ORB) uses the estimated bias,
+      // with the nodelets' lag (core/frontend/gyro_bias_feedback.h).
+      gyro_bias_.addEstimate(out.frame_t_s, out.state.bg_rad_s);
       time_offset_s_ = out.time_offset_s;
       time_offset_std_s_ = out.time_offset_std_s;
       time_offset_resets_ = out.time_offset_resets;
@@ -425,6 +430,7 @@ class OfflineRun {
   std::size_t warnings_printed_ = 0;
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
   double time_offset_s_ = 0.0, time_offset_std_s_ = 0.0;  // t_d of the last output
+  GyroBiasFeedback gyro_bias_;
   int time_offset_resets_ = 0;
   std::vector<double> fe_ms_, be_ms_;
   Clock::time_point run_start_;

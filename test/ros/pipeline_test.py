@@ -11,6 +11,7 @@ after 3 s standing still), played with --clock:
   4. the bag started mid-way (moving, no still part): the nodelets reset on the jump back and the
      dynamic initializer (init_mode auto) starts the filter from motion; it then tracks (ATE bound).
 Measured figures are printed (they go to the README)."""
+import math
 import os
 import signal
 import subprocess
@@ -24,6 +25,7 @@ import rospy
 import rostest
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import PointCloud2
 
@@ -59,6 +61,8 @@ class PipelineTest(unittest.TestCase):
         rospy.Subscriber(NS + "/path", Path, cls.on_path, queue_size=10)
         rospy.Subscriber(NS + "/points", PointCloud2, cls.on_cloud, queue_size=10)
         rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag, queue_size=10)
+        cls.gyro_bias = []
+        rospy.Subscriber(NS + "/gyro_bias", Vector3Stamped, cls.on_gyro_bias, queue_size=1000)
         cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60))
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         cls.tmp = tempfile.mkdtemp(prefix="mono_msckf_rostest_")
@@ -138,6 +142,22 @@ class PipelineTest(unittest.TestCase):
                     return int(line.split(",")[0]) * 1e-9
         return 0.0
 
+    @classmethod
+    def on_gyro_bias(cls, msg):
+        with cls.lock:
+            cls.gyro_bias.append((msg.vector.x, msg.vector.y, msg.vector.z))
+
+    def check_gyro_bias_fed_back(self, odom_messages):
+        # The back-end's gyro bias goes to the image processor (rotation prediction of the front-end).
+        with self.lock:
+            biases = list(self.gyro_bias)
+        log("gyro_bias: %d messages, last %s" % (len(biases), biases[-1:] or "none"))
+        self.assertGreater(len(biases), 0.9 * odom_messages, "gyro_bias not published with every odometry")
+        self.assertTrue(all(math.isfinite(v) and abs(v) < 0.5 for b in biases for v in b), "implausible gyro bias")
+        subscribers = dict(rospy.get_master().getSystemState()[2][1]).get(NS + "/gyro_bias", [])
+        others = [n for n in subscribers if not n.startswith("/pipeline_test")]
+        self.assertTrue(others, "nobody but the test subscribes gyro_bias (the image processor must): %s" % subscribers)
+
     def test_pipeline(self):
         t_first = self.first_image_time()
 
@@ -145,6 +165,7 @@ class PipelineTest(unittest.TestCase):
         live2 = self.play(2.0, pause_at_s=7.0, pause_s=3.0, imu_target=self.imu_count())
         log("2x run: %d odometry messages" % len(live2))
         self.assertGreater(len(live2), 100, "too few odometry messages at 2x")
+        self.check_gyro_bias_fed_back(len(live2))
         t_init = live2[0][0] - t_first
         log("first odometry %.2f s after the first image (still start lasts %.1f s)" % (t_init, rs.SIM_STILL_S))
         self.assertLess(t_init, rs.SIM_STILL_S, "the filter did not initialize during the still start")

@@ -19,9 +19,11 @@
 #include <nodelet/nodelet.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
+#include <geometry_msgs/Vector3Stamped.h>
 #include <sensor_msgs/Imu.h>
 
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_inbox.h"
 #include "mono_msckf/ros/imu_stream_check.h"
@@ -42,6 +44,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
 
   void onInit() override;
   void imuCallback(const sensor_msgs::ImuConstPtr& msg);
+  void gyroBiasCallback(const geometry_msgs::Vector3StampedConstPtr& msg);
   void imageCallback(const sensor_msgs::ImageConstPtr& msg);
 
   // With mutex_ held.
@@ -73,6 +76,12 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   image_transport::Subscriber image_sub_;
   image_transport::Publisher debug_pub_;
   ros::Subscriber imu_sub_;
+  ros::Subscriber gyro_bias_sub_;
+  // The back-end's gyro bias (MsckfNodelet's gyro_bias topic, stamped with its frame's time) with
+  // the lag the offline runner uses too; its own lock: the callback must not wait for a frame.
+  std::mutex gyro_bias_mutex_;
+  GyroBiasFeedback gyro_bias_;
+  std::size_t gyro_bias_msgs_ = 0;
   ros::Publisher features_pub_;
 };
 

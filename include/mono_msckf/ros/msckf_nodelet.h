@@ -83,6 +83,7 @@ class MsckfNodelet : public nodelet::Nodelet {
 
   ros::Subscriber imu_sub_, features_sub_;
   ros::Publisher odom_pub_, odom_imu_pub_, path_pub_, points_pub_;
+  ros::Publisher gyro_bias_pub_;  // the estimated gyro bias, for the front-end's rotation prediction
   ros::ServiceServer reset_srv_;
   ros::WallTimer diag_timer_;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
