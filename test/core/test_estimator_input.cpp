@@ -238,6 +238,24 @@ TEST(EstimatorInput, DetectsDivergence) {
   bad.P(3, 4) = bad.P(4, 3) = 1.0;  // indefinite
   EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("positive"), std::string::npos);
+  bad = s;
+  bad.P(3, 4) = bad.P(4, 3) = 1.001e-4;  // correlation 1.001: only just indefinite, still caught
+  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  {
+    // Singular but PSD, variances from 1e-10 to 1 (a converged t_d beside a wide position prior), with
+    // an exact copy of a block (a clone right after augmentation): not flagged.
+    FilterState wide = s;
+    Eigen::MatrixXd A = Eigen::MatrixXd::Random(wide.dim(), wide.dim());
+    Eigen::VectorXd scale(wide.dim());
+    for (int i = 0; i < wide.dim(); ++i) scale(i) = std::pow(10.0, -5.0 * (i % 3));  // std 1, 1e-5, 1e-10
+    A = scale.asDiagonal() * A;
+    Eigen::MatrixXd P = A * A.transpose();
+    P.row(wide.dim() - 1) = P.row(0);
+    P.col(wide.dim() - 1) = P.col(0);
+    P(wide.dim() - 1, wide.dim() - 1) = P(0, 0);
+    wide.P = 0.5 * (P + P.transpose());
+    EXPECT_EQ(checkHealth(wide, o, &msg), Health::kOk) << msg;
+  }
 
   // End to end: an IMU with a wrong accelerometer scale (x3) drives the filter to a limit;
   // the estimator reports kDiverged and recovers after reset().

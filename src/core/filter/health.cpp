@@ -1,5 +1,6 @@
 #include "mono_msckf/core/filter/health.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include <Eigen/Cholesky>
@@ -7,14 +8,31 @@
 namespace mono_msckf {
 
 namespace {
-// Right after augmentation a clone equals the IMU pose, so P is legitimately singular (PSD, not
-// PD): a pivoted LDLT with a relative tolerance on its diagonal separates that from a genuinely
-// indefinite covariance.
-bool positiveSemidefinite(const Eigen::MatrixXd& P) {
+// Smallest LDLT pivot of P (pivoted; info() is not used: Eigen flags a rounding-level negative
+// pivot of a PSD matrix as an issue).
+double minPivot(const Eigen::MatrixXd& P, double* max_pivot) {
   Eigen::LDLT<Eigen::MatrixXd> ldlt(P);
-  // (info() is not used: Eigen flags a rounding-level negative pivot of a PSD matrix as an issue.)
   const Eigen::VectorXd D = ldlt.vectorD();
-  return D.allFinite() && D.minCoeff() >= -1e-9 * std::max(D.maxCoeff(), 1e-300);
+  if (!D.allFinite()) return -1.0;
+  if (max_pivot) *max_pivot = D.maxCoeff();
+  return D.minCoeff();
+}
+
+// Right after augmentation a clone equals the IMU pose, so P is legitimately singular (PSD, not
+// PD), and rounding leaves slightly negative pivots. Their size depends on how P is scaled: relative
+// to the largest pivot when large variances dominate (a propagation without updates: position
+// variances of 1e4 m^2 beside 1e-5 rad^2), relative to each variance when the state mixes scales
+// (a converged t_d of 1e-9 s^2: measured -1.4e-8 of the largest pivot on a rendered run). Only a
+// covariance indefinite by both measures is flagged (a genuine loss is far beyond both).
+bool positiveSemidefinite(const Eigen::MatrixXd& P) {
+  double max_pivot = 0.0;
+  const double raw = minPivot(P, &max_pivot);
+  if (raw >= -1e-9 * std::max(max_pivot, 1e-300)) return true;
+  // On the correlation matrix D^-1/2 P D^-1/2 (unit diagonal): measured down to -1.3e-9 on the
+  // same rendered run.
+  const Eigen::VectorXd inv_std = P.diagonal().cwiseSqrt().cwiseInverse();
+  if (!inv_std.allFinite()) return false;
+  return minPivot(inv_std.asDiagonal() * P * inv_std.asDiagonal(), nullptr) >= -1e-6;
 }
 }  // namespace
 
