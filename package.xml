@@ -32,6 +32,7 @@
   <depend>eigen</depend>
   <depend>libopencv-dev</depend>
   <depend>suitesparse</depend>
+  <depend>boost</depend>
 
   <exec_depend>rviz</exec_depend>
   <exec_depend>rostest</exec_depend>

@@ -1,16 +1,13 @@
-// Chi-square quantiles for the Mahalanobis gate, computed here (no Boost): Wilson-Hilferty
-// start, then safeguarded Newton on the regularized lower incomplete gamma function.
+// Chi-square quantiles for the Mahalanobis gate (Boost.Math, header-only).
 #pragma once
 
 #include <vector>
 
 namespace mono_msckf {
 
-// Regularized lower incomplete gamma P(a, x), a > 0, x >= 0 (series / continued fraction).
-double regularizedGammaP(double a, double x);
-// CDF of chi-square with k degrees of freedom.
+// CDF of chi-square with k degrees of freedom (k >= 1, x >= 0).
 double chi2Cdf(double x, int k);
-// x such that chi2Cdf(x, k) = p, 0 < p < 1, k >= 1.
+// x such that chi2Cdf(x, k) = p, 0 < p < 1, k >= 1; NaN outside.
 double chi2Quantile(double p, int k);
 
 // Quantiles for dof 1..max_dof, computed once (the gate asks one per feature).
