@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/imu_stream_check.h"
 #include "mono_msckf/ros/sequence_reader.h"

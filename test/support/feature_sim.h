@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "mono_msckf/core/estimator.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_types.h"
 #include "support/trajectory.h"
 

@@ -9,39 +9,16 @@
 
 #include <Eigen/Core>
 
-#include "mono_msckf/core/frontend/feature_frame.h"
 #include "mono_msckf/core/imu/imu_types.h"
 #include "mono_msckf/core/math/quaternion.h"
+#include "mono_msckf/core/types/extrinsics.h"
+#include "mono_msckf/core/types/feature_frame.h"
+#include "mono_msckf/core/types/health.h"
 
 namespace mono_msckf {
 
 struct EstimatorOptions;  // defined in core/estimator_options.h (validate(), print())
 struct FilterState;       // defined in core/filter/state.h
-
-// Camera-IMU extrinsics: q_b_c rotates camera-frame vectors into the body (IMU) frame,
-// p_c_in_b is the camera origin in the body frame (EuRoC's T_BS).
-struct Extrinsics {
-  Quaternion q_b_c;
-  Vec3 p_c_in_b = Vec3::Zero();
-};
-
-// kDegraded (issue 9): the filter still runs but a divergence symptom is present (filter/
-// health_monitor.h; health_message names the check and its numbers); persisting, it becomes
-// kDiverged. Appended last so that the older values keep their numbers.
-enum class Health { kOk, kNotInitialized, kDiverged, kDegraded };
-
-// The divergence monitor's statistics after a frame (filter/health_monitor.h), over its windows.
-struct HealthStatistics {
-  int gate_features = 0;               // features gate-tested in the window (accepted or not)
-  bool gate_judged = false;            //   enough of them to judge the two statistics below
-  double gate_reject_fraction = 0.0;   //   fraction the chi-square gate rejected
-  double gate_reject_threshold = 0.0;  //     its threshold in force (raised when few features)
-  double nis_per_dof = 0.0;            //   their sum r' S^-1 r / sum of rows (expectation 1)
-  double nis_threshold = 0.0;          //     its threshold in force
-  double pos_std_m = 0.0;              // sqrt(trace) of the position covariance now
-  double pos_std_growth_m_s = 0.0;     //   its growth per second over the position window
-  bool pos_growth_valid = false;       //   false until the window spans its length
-};
 
 struct BackendTimings {  // milliseconds, one frame
   double propagate_ms = 0.0, augment_ms = 0.0, triangulate_ms = 0.0, update_ms = 0.0, prune_ms = 0.0,

@@ -6,11 +6,11 @@
 #include <ostream>
 #include <string>
 
-#include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
 #include "mono_msckf/core/init/dynamic_init.h"
+#include "mono_msckf/core/types/extrinsics.h"
 
 namespace mono_msckf {
 

@@ -14,7 +14,7 @@
 
 #include "mono_msckf/ImageFeatures.h"
 #include "mono_msckf/core/estimator.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_types.h"
 
 namespace mono_msckf {

@@ -23,6 +23,7 @@
 
 #include "mono_msckf/ImageFeatures.h"
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/core/estimator.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_inbox.h"
 #include "mono_msckf/ros/imu_stream_check.h"

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "mono_msckf/core/config/yaml_param_source.h"
+#include "mono_msckf/core/estimator.h"
 
 namespace mono_msckf {
 namespace {

@@ -12,7 +12,7 @@
 #include <Eigen/Core>
 
 #include "mono_msckf/core/camera/camera_model.h"
-#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/imu/imu_types.h"
 
 namespace mono_msckf {

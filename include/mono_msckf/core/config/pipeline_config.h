@@ -22,11 +22,12 @@
 
 #include "mono_msckf/core/camera/calibration.h"
 #include "mono_msckf/core/config/param_source.h"
-#include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/frontend/frontend.h"
 
 namespace mono_msckf {
+
+class Estimator;  // core/estimator.h: the adapters that run it include it
 
 struct PipelineConfig {
   CameraCalibration camera;

@@ -20,7 +20,7 @@
 #include <deque>
 #include <string>
 
-#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/types/health.h"
 
 namespace mono_msckf {
 

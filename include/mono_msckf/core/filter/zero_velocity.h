@@ -10,7 +10,7 @@
 
 #include "mono_msckf/core/filter/chi2.h"
 #include "mono_msckf/core/filter/state.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 
 namespace mono_msckf {
 

@@ -13,9 +13,9 @@
 #include <opencv2/core.hpp>
 
 #include "mono_msckf/core/camera/camera_model.h"
-#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/frontend/detector.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/frontend/orb_gate.h"
 #include "mono_msckf/core/frontend/outliers.h"
 #include "mono_msckf/core/frontend/tracker.h"

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "mono_msckf/core/estimator.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/extrinsics.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_buffer.h"
 #include "mono_msckf/core/imu/imu_types.h"
 #include "mono_msckf/core/init/sfm.h"

@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/init/reprojection.h"
 
 namespace mono_msckf {

@@ -19,7 +19,7 @@
 #include <unordered_map>
 
 #include "mono_msckf/core/estimator_options.h"
-#include "mono_msckf/core/frontend/feature_frame.h"
+#include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_buffer.h"
 
 namespace mono_msckf {

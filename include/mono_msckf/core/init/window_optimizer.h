@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/imu/preintegration.h"
 #include "mono_msckf/core/init/dense_lm.h"
 #include "mono_msckf/core/init/sfm.h"
