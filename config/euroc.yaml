@@ -187,4 +187,5 @@ ros:
   time_jump_confirm: 3               # messages continuing such a stamp that confirm the jump (reset); else it is a lone wild stamp, dropped [count]
   imu_inbox_capacity: 4000           # IMU samples waiting for a busy nodelet, at most; the oldest dropped with a counted warning [samples]
   diagnostics_period_s: 1.0          # diagnostics period (wall clock) [s]
+  calibration_dir: ""                # msckf/write_calibration and shutdown write calibration_camchain.yaml + calibration_sensor.yaml here ("": $ROS_HOME or ~/.ros)
   test_throw_at_image: 0             # test hook: the image nodelet throws on its N-th image (0: off) [count]

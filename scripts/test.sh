@@ -79,7 +79,7 @@ esac
 # The rostests import these through Debian's python3; a missing one is a set-up bug, said plainly here
 # instead of as a ModuleNotFoundError deep in a rostest log.
 if [ "$quick" = 0 ]; then
-  for mod in rospy rostest tf2_ros diagnostic_msgs.msg nodelet.srv std_srvs.srv nav_msgs.msg \
+  for mod in rospy rostest tf2_ros yaml diagnostic_msgs.msg nodelet.srv std_srvs.srv nav_msgs.msg \
              sensor_msgs.msg geometry_msgs.msg rosgraph_msgs.msg mono_msckf.msg; do
     /usr/bin/python3 -c "import $mod" 2>/dev/null || { log "python module $mod missing for the rostests (scripts/setup.sh must install it)"; exit 1; }
   done

@@ -40,6 +40,43 @@ class CameraModel:
                            (self.cy + 0.5) * factor - 0.5, self.dist_model, self.dist, self.T_BS,
                            self.rate_hz, self.source)
 
+    def with_calibration_error(self, intrinsics_pct, rot_deg, trans_mm, rng):
+        """(true camera, truth dict): this camera (the nominal calibration, the one written to
+        sensor.yaml) with the errors of a real calibration, to render with. Focal lengths scaled by
+        1 + P/100 and 1 - 0.75 P/100, principal point moved by (1.2, -0.8) px per 0.5 % of P (for
+        EuRoC cam0's 458.654 px focal length, scaled with fx for other cameras), distortion kept;
+        camera rotated by rot_deg about a seeded unit axis of the camera frame
+        (R_BS_true = R_BS Exp(rot_deg * axis)) and moved by trans_mm along a seeded unit direction
+        of the body frame. rng draws the axis and the direction (3 normals each) whatever the sizes."""
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        direction = rng.standard_normal(3)
+        direction /= np.linalg.norm(direction)
+        p = float(intrinsics_pct)
+        pp_scale = (p / 0.5) * self.fx / 458.654
+        dcx, dcy = 1.2 * pp_scale, -0.8 * pp_scale
+        ang = np.radians(float(rot_deg))
+        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        dR = np.eye(3) + np.sin(ang) * k + (1.0 - np.cos(ang)) * (k @ k)  # Rodrigues
+        T = self.T_BS.copy()
+        T[:3, :3] = self.T_BS[:3, :3] @ dR
+        T[:3, 3] = self.T_BS[:3, 3] + direction * float(trans_mm) * 1e-3
+        true = CameraModel(self.width, self.height, self.fx * (1.0 + p / 100.0),
+                           self.fy * (1.0 - 0.75 * p / 100.0), self.cx + dcx, self.cy + dcy,
+                           self.dist_model, self.dist, T, self.rate_hz,
+                           "TRUE calibration the images were rendered with; the filter is given "
+                           "sensor.yaml")
+        truth = {
+            "intrinsics_error_pct": p, "extrinsic_rot_error_deg": float(rot_deg),
+            "extrinsic_trans_error_mm": float(trans_mm),
+            "principal_point_shift_px": [dcx, dcy],
+            "rot_axis_cam": axis.tolist(), "trans_dir_body": direction.tolist(),
+            "nominal": {"intrinsics": [self.fx, self.fy, self.cx, self.cy], "T_BS": self.T_BS.tolist()},
+            "true": {"intrinsics": [true.fx, true.fy, true.cx, true.cy],
+                     "distortion_model": true.dist_model, "distortion": true.dist.tolist(),
+                     "resolution": [true.width, true.height], "T_BS": true.T_BS.tolist()}}
+        return true, truth
+
     # -- distortion ---------------------------------------------------------------------------
     def distort(self, xy):
         """Normalised undistorted (N,2) -> normalised distorted (N,2)."""

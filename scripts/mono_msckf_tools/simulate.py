@@ -1,7 +1,8 @@
 """scripts/simulate: EuRoC-format synthetic sequence (ASL folder + ROS bag) with ground truth.
 
 Usage: scripts/simulate --trajectory NAME_OR_CSV --out DIR [--duration S] [--seed N] [--still S]
-                        [--no-noise] [--camera YAML] [--time-offset-ms X] [more options: --help]
+                        [--no-noise] [--camera YAML] [--time-offset-ms X] [--realistic]
+                        [more options: --help]
 """
 import argparse
 import concurrent.futures
@@ -17,7 +18,7 @@ from .asl import AslWriter
 from .bag import BagWriter, TimeOrderedBag
 from .camera import CameraModel, load_camera_yaml
 from .errors import InputError
-from .imu import ImuOptions, synthesize_imu
+from .imu import ImuOptions, draw_imu_errors, synthesize_imu
 from .render import FastRenderer, _kernel_build_dir
 from .scene import build_scene
 from .textures import cached_atlas
@@ -65,6 +66,37 @@ def parse_args(argv):
                         "rendered at; IMU and ground truth keep the true clock. Kalibr's "
                         "timeshift_cam_imu (t_imu = t_cam + shift) is then minus this; both are in "
                         "simulation.json. Negative: stamped early. --hard does not change it")
+    # errors a real system has and its sensor.yaml files do not describe: the images / IMU readings
+    # are made with them, cam0/sensor.yaml and imu0/sensor.yaml keep the nominal values
+    p.add_argument("--calib-error", action="store_true",
+                   help="a miscalibrated camera: --intrinsics-error-pct 0.5, --extrinsic-rot-error-deg "
+                        "0.3, --extrinsic-trans-error-mm 5 (explicit options given as well win)")
+    p.add_argument("--intrinsics-error-pct", type=float, default=0.0,
+                   help="P: the images are rendered with fu * (1 + P/100), fv * (1 - 0.75 P/100) and "
+                        "the principal point moved by (1.2, -0.8) px per 0.5 %% (EuRoC cam0; scaled "
+                        "with fu); cam0/sensor.yaml keeps the nominal intrinsics")
+    p.add_argument("--extrinsic-rot-error-deg", type=float, default=0.0,
+                   help="the rendered camera is rotated by this angle about a seeded axis relative to "
+                        "the written T_BS")
+    p.add_argument("--extrinsic-trans-error-mm", type=float, default=0.0,
+                   help="the rendered camera is moved by this distance along a seeded direction "
+                        "relative to the written T_BS")
+    p.add_argument("--imu-scale-error-pct", type=float, default=0.0,
+                   help="S: per-axis gyroscope and accelerometer scale factors drawn uniformly in "
+                        "1 +- S/100 (not in imu0/sensor.yaml)")
+    p.add_argument("--imu-misalignment-deg", type=float, default=0.0,
+                   help="every gyroscope and accelerometer sensing axis tilted by this angle in a "
+                        "seeded direction (axes non-orthogonal; not in imu0/sensor.yaml)")
+    p.add_argument("--bias-instability", action="store_true",
+                   help="biases random-walk 3x faster than imu0/sensor.yaml's random-walk densities "
+                        "say (--bias-walk-factor 3; an explicit --bias-walk-factor wins)")
+    p.add_argument("--bias-walk-factor", type=float, default=1.0,
+                   help="true bias random-walk densities = this times the written ones")
+    p.add_argument("--realistic", action="store_true",
+                   help="errors of a real system: --calib-error, --imu-scale-error-pct 0.2, "
+                        "--imu-misalignment-deg 0.07 (explicit options given as well win; add "
+                        "--bias-instability and --time-offset-ms X as wanted). Changes neither --hard "
+                        "nor the time offset")
     p.add_argument("--knot-spacing", type=float, default=0.1, help="trajectory spline knot spacing (s)")
     p.add_argument("--no-bag", action="store_true", help="write the ASL folder only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -76,7 +108,37 @@ def parse_args(argv):
                            ("gain_steps", 0.25)):
             if "--" + key.replace("_", "-") not in explicit:
                 setattr(args, key, value)
+    presets = {}
+    if args.calib_error or args.realistic:
+        presets.update(intrinsics_error_pct=0.5, extrinsic_rot_error_deg=0.3, extrinsic_trans_error_mm=5.0)
+    if args.realistic:
+        presets.update(imu_scale_error_pct=0.2, imu_misalignment_deg=0.07)
+    if args.bias_instability:
+        presets.update(bias_walk_factor=3.0)
+    if presets:
+        # which of them the command line sets (abbreviated or --opt=value too): parse again into a
+        # namespace holding a marker, which argparse leaves in place for options not given
+        unset = object()
+        given = p.parse_args(argv, namespace=argparse.Namespace(**{k: unset for k in presets}))
+        for key, value in presets.items():
+            if getattr(given, key) is unset:
+                setattr(args, key, value)
     return args
+
+
+def error_options(args):
+    """Checks the calibration / IMU error options; InputError on a bad one."""
+    limits = (("intrinsics_error_pct", 20.0), ("extrinsic_rot_error_deg", 10.0),
+              ("extrinsic_trans_error_mm", 500.0), ("imu_scale_error_pct", 10.0),
+              ("imu_misalignment_deg", 5.0), ("bias_walk_factor", 1000.0))
+    for key, bound in limits:
+        v = getattr(args, key)
+        if not (np.isfinite(v) and abs(v) <= bound):
+            raise InputError(None, None, f"--{key.replace('_', '-')} must be a finite number within "
+                             f"+-{bound:g}")
+    for key in ("imu_scale_error_pct", "imu_misalignment_deg", "bias_walk_factor"):
+        if getattr(args, key) < 0:
+            raise InputError(None, None, f"--{key.replace('_', '-')} must be >= 0")
 
 
 def gain_sequence(t_cam, brightness_var, jitter, steps, rng):
@@ -107,7 +169,10 @@ def camera_pose(traj, camera, t):
 N_TILES = 10
 
 
-def build_world(traj, camera, seed, image_noise, texture_size=2048):
+def build_world(traj, camera, seed, image_noise, texture_size=2048, render_camera=None):
+    """Scene (laid out around the trajectory of `camera`) and a renderer of render_camera
+    (default: camera; the true, miscalibrated camera under the calibration-error options, with the
+    same scene)."""
     rng_scene = np.random.default_rng([seed, 1])
     ts = np.linspace(traj.t_begin_s, traj.t_end_s, 4000)
     _, p_cam = camera_pose(traj, camera, ts)
@@ -115,7 +180,8 @@ def build_world(traj, camera, seed, image_noise, texture_size=2048):
     # texel size follows the tile size so that a wall looks the same whatever the tile size
     scene = build_scene(np.vstack([traj.position(ts), p_cam]), rng_scene, N_TILES,
                         texel_scale=2048.0 / texture_size)
-    renderer = FastRenderer(camera, scene, atlas, image_noise=image_noise)
+    renderer = FastRenderer(camera if render_camera is None else render_camera, scene, atlas,
+                            image_noise=image_noise)
     return scene, renderer
 
 
@@ -124,12 +190,31 @@ def run(args):
     camera = load_camera_yaml(args.camera) if args.camera else CameraModel.euroc_cam0()
     if args.still < 0:
         raise InputError(None, None, "--still must be >= 0")
+    error_options(args)
     traj, info = make_trajectory(args.trajectory, args.duration, args.still, args.knot_spacing)
-    imu_opts = ImuOptions(noise=not args.no_noise, vibration=args.vibration)
+    # The error draws have their own RNG streams ([seed, 5] IMU, [seed, 6] camera), made only when
+    # the option is on: the streams of the scene (1), textures (2), IMU noise (3) and gains (4) are
+    # the same with and without them.
+    imu_errors = None
+    gyro_M = accel_M = None
+    if args.imu_scale_error_pct > 0 or args.imu_misalignment_deg > 0:
+        gyro_M, accel_M, imu_errors = draw_imu_errors(np.random.default_rng([args.seed, 5]),
+                                                      args.imu_scale_error_pct, args.imu_misalignment_deg)
+    imu_opts = ImuOptions(noise=not args.no_noise, vibration=args.vibration, gyro_matrix=gyro_M,
+                          accel_matrix=accel_M, walk_factor=args.bias_walk_factor)
     err = imu_opts.validate()
     if err:
         raise InputError(None, None, err)
-    scene, renderer = build_world(traj, camera, args.seed, args.image_noise, args.texture_size)
+    calib = None
+    render_camera = camera  # the camera the images are made with
+    if args.intrinsics_error_pct or args.extrinsic_rot_error_deg or args.extrinsic_trans_error_mm:
+        render_camera, calib = camera.with_calibration_error(
+            args.intrinsics_error_pct, args.extrinsic_rot_error_deg, args.extrinsic_trans_error_mm,
+            np.random.default_rng([args.seed, 6]))
+    # the scene is laid out around the nominal camera: the same room and objects with and without
+    # calibration error
+    scene, renderer = build_world(traj, camera, args.seed, args.image_noise, args.texture_size,
+                                  render_camera=render_camera)
 
     if not np.isfinite(args.time_offset_ms):
         raise InputError(None, None, "--time-offset-ms must be a finite number")
@@ -153,7 +238,14 @@ def run(args):
     p_gt, v_gt = traj.position(t_imu), traj.velocity(t_imu)
 
     asl = AslWriter(args.out)
-    asl.write_static(camera, imu_opts)
+    asl.write_static(camera, imu_opts)  # the nominal calibration: what the filter is given
+    if calib is not None:
+        true_yaml = os.path.join(asl.mav, "cam0", "sensor_true.yaml")
+        header, rest = render_camera.to_euroc_yaml().split("\n", 1)  # '%YAML:1.0' stays first
+        with open(true_yaml, "w") as f:
+            f.write(header + "\n# NOT for the filter: the true calibration the images were rendered "
+                    "with (scripts/simulate calibration error); the filter is given sensor.yaml\n" + rest)
+        calib["true_sensor_yaml"] = os.path.relpath(true_yaml, args.out)
     asl.write_imu(st_imu, imu["gyro"], imu["accel"])
     asl.write_groundtruth(st_imu, p_gt, imu["quat"], v_gt, imu["bias_gyro"], imu["bias_accel"])
     bag_path = os.path.join(args.out, "data.bag")
@@ -183,7 +275,7 @@ def run(args):
         tj = t_cam[j]
         sub_t = tj + (np.linspace(-0.5, 0.5, n_sub) * blur_s if n_sub > 1 else np.zeros(1))
         sub_t = np.clip(sub_t, traj.t_begin_s, traj.t_end_s)
-        Rwc, pwc = camera_pose(traj, camera, sub_t)
+        Rwc, pwc = camera_pose(traj, render_camera, sub_t)
         gain = float(gains[j])
         seed_j = (args.seed * 1_000_003 + j) * 2654435761 + 1
         if n_sub == 1:
@@ -227,6 +319,19 @@ def run(args):
         "image_stamp_delay_ns": delay_ns, "image_stamp_delay_s": delay_ns * 1e-9,
         "true_timeshift_cam_imu_s": -delay_ns * 1e-9,
         "wall_time_s": time.time() - t_start}
+    # truth of the errors the written sensor.yaml files do not describe (only when an option is on:
+    # the default simulation.json keeps its keys)
+    if calib is not None:
+        summary["camera_calibration_error"] = calib
+    if imu_errors is not None:
+        summary["imu_errors"] = imu_errors
+    if args.bias_walk_factor != 1.0:
+        on = imu_opts.noise
+        summary["bias_instability"] = {
+            "walk_factor": args.bias_walk_factor,
+            "written_gyro_random_walk": imu_opts.gyro_walk, "written_accel_random_walk": imu_opts.accel_walk,
+            "true_gyro_random_walk": imu_opts.gyro_walk * args.bias_walk_factor if on else 0.0,
+            "true_accel_random_walk": imu_opts.accel_walk * args.bias_walk_factor if on else 0.0}
     with open(os.path.join(args.out, "simulation.json"), "w") as f:
         json.dump(summary, f, indent=2)
     return summary
@@ -248,6 +353,19 @@ def main(argv=None):
     if s["image_stamp_delay_ns"]:
         print(f"time offset  image stamps {s['image_stamp_delay_s'] * 1e3:g} ms after the exposure "
               f"(true timeshift_cam_imu {s['true_timeshift_cam_imu_s']:+g} s)")
+    if "camera_calibration_error" in s:
+        c = s["camera_calibration_error"]
+        print(f"calibration  images rendered with intrinsics {c['intrinsics_error_pct']:g} %, "
+              f"extrinsic rotation {c['extrinsic_rot_error_deg']:g} deg, translation "
+              f"{c['extrinsic_trans_error_mm']:g} mm off cam0/sensor.yaml (truth: "
+              f"{c['true_sensor_yaml']}, simulation.json)")
+    if "imu_errors" in s:
+        e = s["imu_errors"]
+        print(f"imu errors   scale factors within +-{e['scale_error_pct']:g} %, axes tilted "
+              f"{e['misalignment_deg']:g} deg (not in imu0/sensor.yaml; truth in simulation.json)")
+    if "bias_instability" in s:
+        print(f"bias walk    {s['bias_instability']['walk_factor']:g} x imu0/sensor.yaml's random-walk "
+              "densities")
     print(f"wrote        {mav}/imu0/data.csv ({s['imu_samples']} samples, noise "
           f"{'on' if s['imu_noise'] else 'off'}, vibration {s['vibration']}), imu0/sensor.yaml")
     print(f"wrote        {mav}/state_groundtruth_estimate0/data.csv, body.yaml")

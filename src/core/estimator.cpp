@@ -113,6 +113,10 @@ struct Estimator::Impl {
     out->initialized = initialized;
     out->state = state.imu;
     out->extrinsics = state.extrinsics;
+    if (initialized && state.estimate_extrinsics && state.consistent())
+      out->P_extrinsics = state.P.block<6, 6>(state.extrinsicIndex(), state.extrinsicIndex());
+    else
+      out->P_extrinsics.setZero();
     out->time_offset_s = state.time_offset_s;
     out->time_offset_std_s = 0.0;
     out->time_offset_resets = time_offset_resets;

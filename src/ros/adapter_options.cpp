@@ -40,6 +40,7 @@ void readAdapterOptions(ParamReader* reader, AdapterOptions* out) {
   reader->optional("ros/time_jump_confirm", &o.time_jump_confirm);
   reader->optional("ros/imu_inbox_capacity", &o.imu_inbox_capacity);
   reader->optional("ros/diagnostics_period_s", &o.diagnostics_period_s);
+  reader->optional("ros/calibration_dir", &o.calibration_dir);
   reader->optional("ros/test_throw_at_image", &o.test_throw_at_image);
   const std::string v = o.validate();
   if (!v.empty()) reader->failRaw("invalid parameter: " + v + " (in " + reader->source().describe() + ")");

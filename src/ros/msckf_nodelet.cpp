@@ -1,5 +1,7 @@
 #include "mono_msckf/ros/msckf_nodelet.h"
 
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
@@ -11,7 +13,17 @@
 
 namespace mono_msckf {
 
-MsckfNodelet::~MsckfNodelet() { diag_timer_.stop(); }
+MsckfNodelet::~MsckfNodelet() {
+  diag_timer_.stop();
+  // On shutdown (manager stopped, nodelet unloaded) the calibration the run ended with is kept.
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::string summary;
+  if (running_ && have_initialized_output_) {
+    const bool ok = writeCalibrationLocked(&summary);
+    std::fprintf(stderr, "[mono_msckf] %s calibration on shutdown: %s\n", ok ? "wrote the estimated" : "could not write the",
+                 summary.c_str());
+  }
+}
 
 void MsckfNodelet::onInit() {
   ros::NodeHandle& nh = getMTNodeHandle();
@@ -53,6 +65,7 @@ void MsckfNodelet::onInit() {
   gyro_bias_pub_ = nh.advertise<geometry_msgs::Vector3Stamped>("gyro_bias", 10);
   tf_.reset(new tf2_ros::TransformBroadcaster());
   reset_srv_ = pnh.advertiseService("reset", &MsckfNodelet::resetService, this);
+  write_calibration_srv_ = pnh.advertiseService("write_calibration", &MsckfNodelet::writeCalibrationService, this);
 
   updater_.reset(new diagnostic_updater::Updater(nh, pnh, getName()));
   updater_->setHardwareID("mono_msckf");
@@ -230,6 +243,8 @@ void MsckfNodelet::publishOutputLocked(const EstimatorOutput& out) {
     return;
   }
   if (!out.initialized) return;
+  last_initialized_output_ = out;
+  have_initialized_output_ = true;
   const ImuState& s = out.state;
   nav_msgs::OdometryPtr odom(new nav_msgs::Odometry);
   stateToOdometry(s, out.P_imu, last_gyro_, gyro_var_, ros_.world_frame, ros_.imu_frame, odom.get());
@@ -305,6 +320,35 @@ bool MsckfNodelet::resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::
   resetLocked("reset service called");
   res.success = true;
   res.message = "filter reset; re-initializing (still scene or motion, estimator/init_mode)";
+  return true;
+}
+
+bool MsckfNodelet::writeCalibrationLocked(std::string* summary) {
+  if (!have_initialized_output_) {
+    *summary = "the filter has not initialized yet: nothing estimated";
+    return false;
+  }
+  std::string dir = ros_.calibration_dir;
+  if (dir.empty()) {
+    const char* ros_home = std::getenv("ROS_HOME");
+    const char* home = std::getenv("HOME");
+    dir = ros_home ? ros_home : std::string(home ? home : ".") + "/.ros";
+  }
+  std::string error;
+  const std::string provenance = "MsckfNodelet " + getName() + ", " + std::to_string(frames_out_) + " frames";
+  if (!writeEstimatedCalibration(dir, config_, last_initialized_output_, provenance, summary, &error)) {
+    *summary = error;
+    return false;
+  }
+  return true;
+}
+
+bool MsckfNodelet::writeCalibrationService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::string summary;
+  res.success = running_ && writeCalibrationLocked(&summary);
+  res.message = running_ ? summary : "not running (invalid configuration)";
+  if (res.success) NODELET_INFO("wrote the estimated calibration: %s", summary.c_str());
   return true;
 }
 

@@ -292,6 +292,7 @@ class OfflineRun {
     std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
                 args_.out.c_str(), args_.out.c_str());
     std::printf("health: %zu frames degraded (health monitor)\n", frames_degraded_);
+    writeCalibration();
     if (cfg_.estimator.estimate_time_offset)
       std::printf("time offset: timeshift_cam_imu %.3f ms = configured %.3f ms + estimate %.3f ms (std %.3f ms, "
                   "%d implausible resets)\n",
@@ -312,6 +313,18 @@ class OfflineRun {
   static bool fail(const std::string& msg) {
     std::fprintf(stderr, "offline: %s\n", msg.c_str());
     return false;
+  }
+
+  // The calibration the run ended with, in the formats it can be read back from (camchain, sensor.yaml).
+  void writeCalibration() const {
+    if (!have_calibration_) return;
+    std::string summary, error;
+    if (writeEstimatedCalibration(args_.out, cfg_, last_initialized_,
+                                  "offline runner on " + args_.input + ", " + std::to_string(frames_) + " frames",
+                                  &summary, &error))
+      std::printf("calibration: %s\n", summary.c_str());
+    else
+      std::fprintf(stderr, "offline: %s\n", error.c_str());
   }
 
   // Every warning counts; the first ones are printed, then one in 100 (a long run stays readable).
@@ -401,6 +414,8 @@ class OfflineRun {
     }
     if (out.health == Health::kDegraded) ++frames_degraded_;
     if (out.initialized) {
+      have_calibration_ = true;
+      last_initialized_ = out;
       // The front-end's rotation prediction (KLT seeds, gyro-steered ORB) uses the estimated bias,
       // with the nodelets' lag (core/frontend/gyro_bias_feedback.h).
       gyro_bias_.addEstimate(out.frame_t_s, out.state.bg_rad_s);
@@ -432,6 +447,8 @@ class OfflineRun {
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
   double time_offset_s_ = 0.0, time_offset_std_s_ = 0.0;  // t_d of the last output
   GyroBiasFeedback gyro_bias_;
+  bool have_calibration_ = false;  // an initialized output was seen: last_initialized_ holds it
+  EstimatorOutput last_initialized_;
   int time_offset_resets_ = 0;
   std::vector<double> fe_ms_, be_ms_;
   Clock::time_point run_start_;

@@ -4,9 +4,14 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include "support/frontend_test_data.h"
 #include "mono_msckf/core/camera/calibration.h"
+#include "mono_msckf/core/camera/calibration_writer.h"
+#include "mono_msckf/core/config/param_source.h"
+#include "mono_msckf/core/config/yaml_param_source.h"
 #include "mono_msckf/core/camera/yaml_subset.h"
 #include "support/shared_data.h"
 
@@ -187,4 +192,49 @@ TEST(YamlSubset, ParsesNestedStructuresAndRejectsTheRest) {
   EXPECT_FALSE(parseYamlSubset("a: &anchor 1\n", &root, &err));
   EXPECT_FALSE(parseYamlSubset("a: 1\n   b: 2\n", &root, &err));
   EXPECT_FALSE(parseYamlSubset("just text\n", &root, &err));
+}
+
+// The estimated calibration written back (calibration_writer.h) reads back through the same loaders
+// a user's files go through, with the same values; the 1-sigma are in the comments.
+TEST(CalibrationWriter, CamchainAndSensorYamlReadBackToTheWrittenValues) {
+  EstimatedCalibration c;
+  c.camera.extrinsics.q_b_c = (Quaternion::exp(Vec3(0.01, -0.02, 1.5))).normalized();
+  c.camera.extrinsics.p_c_in_b = Vec3(-0.0216, -0.0647, 0.0098);
+  c.camera.distortion = Eigen::Vector4d(-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05);
+  c.extrinsics_estimated = true;
+  c.extrinsics_cov.diagonal() << 1e-6, 1e-6, 4e-6, 1e-6, 4e-6, 9e-6;
+  c.timeshift_cam_imu_s = -0.004987;
+  c.timeshift_estimated = true;
+  c.timeshift_std_s = 3.1e-5;
+  c.provenance = "unit test";
+  const std::string dir = ::testing::TempDir();
+  const std::string chain = dir + "/mm_camchain.yaml", asl = dir + "/mm_sensor.yaml";
+  std::string error;
+  ASSERT_TRUE(writeKalibrCamchain(chain, c, &error)) << error;
+  ASSERT_TRUE(writeAslCameraYaml(asl, c, &error)) << error;
+
+  CameraCalibration from_chain, from_asl;
+  ASSERT_TRUE(loadKalibrCamchain(chain, "cam0", &from_chain, &error)) << error;
+  ASSERT_TRUE(loadEurocCameraYaml(asl, &from_asl, &error)) << error;
+  for (const CameraCalibration* r : {&from_chain, &from_asl}) {
+    EXPECT_LT(angleBetween(r->extrinsics.q_b_c, c.camera.extrinsics.q_b_c), 1e-9);
+    EXPECT_LT((r->extrinsics.p_c_in_b - c.camera.extrinsics.p_c_in_b).norm(), 1e-10);
+    EXPECT_LT((r->intrinsics - c.camera.intrinsics).norm(), 1e-9);
+    EXPECT_LT((r->distortion - c.camera.distortion).norm(), 1e-12);
+    EXPECT_EQ(r->distortion_model, c.camera.distortion_model);
+    EXPECT_EQ(r->width_px, c.camera.width_px);
+  }
+  EXPECT_EQ(from_asl.rate_hz, c.camera.rate_hz);
+  YamlParamSource src;
+  ASSERT_TRUE(YamlParamSource::fromFile(chain, &src, &error)) << error;
+  ParamReader reader(src);
+  double shift = 0.0;
+  ASSERT_TRUE(reader.required("cam0/timeshift_cam_imu", &shift));
+  EXPECT_NEAR(shift, c.timeshift_cam_imu_s, 1e-12);
+  // The sigma comments: rotation 0.0573 deg (1e-3 rad), position 3 mm (the last axis), time 0.031 ms.
+  std::ifstream f(chain);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("0.0573"), std::string::npos) << text;
+  EXPECT_NE(text.find(" 3 mm"), std::string::npos) << text;
+  EXPECT_NE(text.find("0.031 ms"), std::string::npos) << text;
 }

@@ -44,17 +44,17 @@ TEST(GyroBiasFeedback, MissingEstimateKeepsTheOlderOneAndNonFiniteIsIgnored) {
   EXPECT_EQ(f.biasForFrame(timeOfFrame(4)), biasOfFrame(0));
 }
 
-TEST(GyroBiasFeedback, TimelineRestartForgetsHistoryButKeepsTheBias) {
+TEST(GyroBiasFeedback, TimelineRestartForgetsHistoryAndTheBias) {
   GyroBiasFeedback f(2);
   for (int k = 0; k < 5; ++k) {
     f.biasForFrame(timeOfFrame(k));
     f.addEstimate(timeOfFrame(k), biasOfFrame(k));
   }
-  const Vec3 before = f.biasForFrame(timeOfFrame(5));
-  EXPECT_EQ(before, biasOfFrame(3));
-  // The bag loops: times jump back. No estimate of the new loop is used before it is 2 frames old.
-  EXPECT_EQ(f.biasForFrame(timeOfFrame(0)), before);
+  EXPECT_EQ(f.biasForFrame(timeOfFrame(5)), biasOfFrame(3));
+  // The bag is played again: times jump back. As in a fresh process: zero, then the new estimates
+  // with the same lag (a replay must stay the same run as the offline runner's).
+  EXPECT_EQ(f.biasForFrame(timeOfFrame(0)), Vec3::Zero());
   f.addEstimate(timeOfFrame(0), biasOfFrame(100));
-  EXPECT_EQ(f.biasForFrame(timeOfFrame(1)), before);
+  EXPECT_EQ(f.biasForFrame(timeOfFrame(1)), Vec3::Zero());
   EXPECT_EQ(f.biasForFrame(timeOfFrame(2)), biasOfFrame(100));
 }

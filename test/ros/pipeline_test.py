@@ -22,12 +22,14 @@ import time
 import unittest
 
 import rospy
+import yaml
 import rostest
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import Trigger
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rostest_support as rs  # noqa: E402
@@ -158,6 +160,25 @@ class PipelineTest(unittest.TestCase):
         others = [n for n in subscribers if not n.startswith("/pipeline_test")]
         self.assertTrue(others, "nobody but the test subscribes gyro_bias (the image processor must): %s" % subscribers)
 
+    def check_calibration_written(self):
+        # msckf/write_calibration writes the estimated calibration as a Kalibr camchain and an ASL
+        # sensor.yaml; the camchain must load and hold extrinsics near the configured EuRoC cam0.
+        rospy.wait_for_service(NS + "/msckf/write_calibration", timeout=5.0)
+        res = rospy.ServiceProxy(NS + "/msckf/write_calibration", Trigger)()
+        log("write_calibration: %s" % res.message)
+        self.assertTrue(res.success, res.message)
+        chain = res.message.split(",")[0]
+        with open(chain) as f:
+            cam = yaml.safe_load(f)["cam0"]
+        T = cam["T_cam_imu"]
+        R = [row[:3] for row in T[:3]]
+        p_c_in_b = [-sum(R[r][k] * T[r][3] for r in range(3)) for k in range(3)]
+        log("written T_cam_imu gives p_c_in_b (%.4f, %.4f, %.4f), timeshift_cam_imu %.3f ms" %
+            (p_c_in_b[0], p_c_in_b[1], p_c_in_b[2], 1e3 * cam["timeshift_cam_imu"]))
+        nominal = (-0.0216, -0.0647, 0.0098)
+        self.assertLess(sum(abs(a - b) for a, b in zip(p_c_in_b, nominal)), 0.05)
+        self.assertLess(abs(cam["timeshift_cam_imu"]), 0.005)
+
     def test_pipeline(self):
         t_first = self.first_image_time()
 
@@ -166,6 +187,7 @@ class PipelineTest(unittest.TestCase):
         log("2x run: %d odometry messages" % len(live2))
         self.assertGreater(len(live2), 100, "too few odometry messages at 2x")
         self.check_gyro_bias_fed_back(len(live2))
+        self.check_calibration_written()
         t_init = live2[0][0] - t_first
         log("first odometry %.2f s after the first image (still start lasts %.1f s)" % (t_init, rs.SIM_STILL_S))
         self.assertLess(t_init, rs.SIM_STILL_S, "the filter did not initialize during the still start")

@@ -32,6 +32,7 @@ struct EstimatorOutput {
   std::string health_message;
   ImuState state;                                   // at the frame time
   Extrinsics extrinsics;
+  Eigen::Matrix<double, 6, 6> P_extrinsics = Eigen::Matrix<double, 6, 6>::Zero();  // [dtheta_bc, dp_c_in_b]; 0 if fixed
   double time_offset_s = 0.0;                       // t_d estimate (filter/state.h), on top of the
   double time_offset_std_s = 0.0;                   //   configured timeshift; std 0 when not estimated
   int time_offset_resets = 0;                       // implausible t_d reset to 0 (since construction)

@@ -25,6 +25,7 @@ struct AdapterOptions {
   int time_jump_confirm = 3;           // messages after such a stamp that confirm the jump (else it is dropped)
   int imu_inbox_capacity = 4000;       // IMU samples waiting for a busy nodelet, at most (oldest dropped) [samples]
   double diagnostics_period_s = 1.0;   // diagnostics publishing period [s]
+  std::string calibration_dir;         // the estimated calibration goes here ("": $ROS_HOME or ~/.ros)
   // Test hook (0 = off): the image nodelet throws inside the front-end call on its N-th image, so
   // that a test can show the exception is caught and the pipeline goes on.
   int test_throw_at_image = 0;

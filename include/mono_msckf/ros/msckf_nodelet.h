@@ -41,6 +41,9 @@ class MsckfNodelet : public nodelet::Nodelet {
   void imuCallback(const sensor_msgs::ImuConstPtr& msg);
   void featuresCallback(const ImageFeaturesConstPtr& msg);
   bool resetService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool writeCalibrationService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  // Writes the calibration of the last initialized output (false, with why, when there is none).
+  bool writeCalibrationLocked(std::string* summary);
   void diagnosticsTimer(const ros::WallTimerEvent&);
   void produceDiagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat);
 
@@ -80,12 +83,14 @@ class MsckfNodelet : public nodelet::Nodelet {
   static constexpr double kDivergenceReportS = 5.0;
   EstimatorOutput last_output_;
   bool have_output_ = false;
+  EstimatorOutput last_initialized_output_;  // for the calibration write-back
+  bool have_initialized_output_ = false;
   std::string last_warning_;
 
   ros::Subscriber imu_sub_, features_sub_;
   ros::Publisher odom_pub_, odom_imu_pub_, path_pub_, points_pub_;
   ros::Publisher gyro_bias_pub_;  // the estimated gyro bias, for the front-end's rotation prediction
-  ros::ServiceServer reset_srv_;
+  ros::ServiceServer reset_srv_, write_calibration_srv_;
   ros::WallTimer diag_timer_;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 #include "mono_msckf/core/config/yaml_param_source.h"
@@ -399,6 +400,34 @@ std::unique_ptr<Frontend> makeFrontend(const PipelineConfig& cfg) {
 
 std::unique_ptr<Estimator> makeEstimator(const PipelineConfig& cfg) {
   return std::unique_ptr<Estimator>(new Estimator(cfg.estimator));
+}
+
+EstimatedCalibration estimatedCalibration(const PipelineConfig& cfg, const EstimatorOutput& out,
+                                          const std::string& provenance) {
+  EstimatedCalibration c;
+  c.camera = cfg.camera;
+  c.camera.extrinsics = out.extrinsics;
+  c.extrinsics_estimated = cfg.estimator.estimate_extrinsics;
+  c.extrinsics_cov = out.P_extrinsics;
+  c.timeshift_cam_imu_s = cfg.timeshift_cam_imu_s + out.time_offset_s;
+  c.timeshift_estimated = cfg.estimator.estimate_time_offset;
+  c.timeshift_std_s = out.time_offset_std_s;
+  c.provenance = provenance;
+  return c;
+}
+
+bool writeEstimatedCalibration(const std::string& dir, const PipelineConfig& cfg, const EstimatorOutput& out,
+                               const std::string& provenance, std::string* summary, std::string* error) {
+  const EstimatedCalibration c = estimatedCalibration(cfg, out, provenance);
+  const std::string chain = joinPath(dir, "calibration_camchain.yaml"), asl = joinPath(dir, "calibration_sensor.yaml");
+  if (!writeKalibrCamchain(chain, c, error) || !writeAslCameraYaml(asl, c, error)) return false;
+  std::ostringstream os;
+  os << std::setprecision(3) << chain << ", " << asl << " (extrinsics moved "
+     << angleBetween(c.camera.extrinsics.q_b_c, cfg.camera.extrinsics.q_b_c) * 180.0 / M_PI << " deg, "
+     << 1e3 * (c.camera.extrinsics.p_c_in_b - cfg.camera.extrinsics.p_c_in_b).norm()
+     << " mm from the configured ones; timeshift_cam_imu " << 1e3 * c.timeshift_cam_imu_s << " ms)";
+  if (summary) *summary = os.str();
+  return true;
 }
 
 }  // namespace mono_msckf

@@ -8,13 +8,13 @@ constexpr double kTimeSlackS = 1e-6;       // the same frame time through double
 
 void GyroBiasFeedback::addEstimate(double frame_t_s, const Vec3& bg_rad_s) {
   if (!bg_rad_s.allFinite() || !std::isfinite(frame_t_s)) return;
-  if (!estimates_.empty() && frame_t_s <= estimates_.back().first) estimates_.clear();  // timeline restarted
+  if (!estimates_.empty() && frame_t_s <= estimates_.back().first) restart();  // timeline went back
   estimates_.emplace_back(frame_t_s, bg_rad_s);
   if (estimates_.size() > kMaxEstimates) estimates_.pop_front();
 }
 
 Vec3 GyroBiasFeedback::biasForFrame(double t_s) {
-  if (!frames_.empty() && t_s <= frames_.back()) frames_.clear();  // timeline restarted
+  if (!frames_.empty() && t_s <= frames_.back()) restart();  // timeline went back
   frames_.push_back(t_s);
   while (frames_.size() > static_cast<std::size_t>(lag_frames_) + 1) frames_.pop_front();
   if (frames_.size() <= static_cast<std::size_t>(lag_frames_)) return current_;
@@ -32,6 +32,7 @@ Vec3 GyroBiasFeedback::biasForFrame(double t_s) {
 void GyroBiasFeedback::restart() {
   frames_.clear();
   estimates_.clear();
+  current_ = Vec3::Zero();
 }
 
 }  // namespace mono_msckf

@@ -3,7 +3,7 @@
 //  * EuRoC sensor.yaml: T_BS = camera (sensor) -> body, i.e. p_in_b = T_BS * p_in_c;
 //  * Kalibr camchain:   T_cam_imu = IMU -> camera, i.e. p_in_c = T_cam_imu * p_in_imu
 //    (the body frame is the IMU frame).
-// Both end in Extrinsics {q_b_c, p_c_in_b} (core/estimator.h).
+// Both end in Extrinsics {q_b_c, p_c_in_b} (core/types/extrinsics.h). calibration_writer.h writes both.
 #pragma once
 
 #include <ostream>
@@ -12,8 +12,8 @@
 #include <Eigen/Core>
 
 #include "mono_msckf/core/camera/camera_model.h"
-#include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/imu/imu_types.h"
+#include "mono_msckf/core/types/extrinsics.h"
 
 namespace mono_msckf {
 

@@ -21,13 +21,15 @@
 #include <string>
 
 #include "mono_msckf/core/camera/calibration.h"
+#include "mono_msckf/core/camera/calibration_writer.h"
 #include "mono_msckf/core/config/param_source.h"
 #include "mono_msckf/core/estimator_options.h"
 #include "mono_msckf/core/frontend/frontend.h"
 
 namespace mono_msckf {
 
-class Estimator;  // core/estimator.h: the adapters that run it include it
+class Estimator;          // core/estimator.h: the adapters that run it include it
+struct EstimatorOutput;
 
 struct PipelineConfig {
   CameraCalibration camera;
@@ -62,5 +64,14 @@ bool applyAslCalibration(const std::string& asl_root, PipelineConfig* cfg, std::
 // on invalid options (cannot happen after finalizeAndValidate() returned empty).
 std::unique_ptr<Frontend> makeFrontend(const PipelineConfig& cfg);
 std::unique_ptr<Estimator> makeEstimator(const PipelineConfig& cfg);
+
+// The calibration a run ended with: the configured camera with the estimated extrinsics and the
+// configured timeshift plus the estimated t_d (from an initialized output), and their 1-sigma.
+EstimatedCalibration estimatedCalibration(const PipelineConfig& cfg, const EstimatorOutput& out,
+                                          const std::string& provenance);
+// Writes it into dir as calibration_camchain.yaml (Kalibr) and calibration_sensor.yaml (ASL cam0);
+// *summary names the files and how far the extrinsics moved from the configured ones.
+bool writeEstimatedCalibration(const std::string& dir, const PipelineConfig& cfg, const EstimatorOutput& out,
+                               const std::string& provenance, std::string* summary, std::string* error);
 
 }  // namespace mono_msckf

@@ -4,7 +4,7 @@
 // works on frame k-1, the offline runner runs them in series; with the same lag both hand the same
 // bias to the same frame, so a live run and an offline run of one bag stay the same run. The default
 // lag (10 frames, 0.5 s at 20 Hz) leaves the back-end that much slack (100 ms of wall time with a bag
-// played at 5x on a loaded machine: a lag of 2 was exceeded there); the bias changes over minutes.
+// played at 5x; a lag of 2 was exceeded on a loaded machine); the bias changes over minutes.
 // Times are the frames' IMU-clock times as the front-end sees them (stamp + configured timeshift).
 #pragma once
 
@@ -25,8 +25,9 @@ class GyroBiasFeedback {
   // Once per front-end frame, in time order: the bias to use for the frame at t_s (zero until an
   // estimate of a frame lag_frames earlier exists).
   Vec3 biasForFrame(double t_s);
-  // A new timeline (bag looped, reset): the frame history and the estimates are forgotten; the
-  // bias in use is kept until a new estimate replaces it (closer to the truth than zero).
+  // A new timeline (bag looped, played again): the frame history, the estimates and the bias in use
+  // are forgotten, as in a process started on that data (a live replay stays the offline run).
+  // Both calls detect a timeline that went back by themselves.
   void restart();
   std::size_t estimatesUsed() const { return used_; }
 
