@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -170,4 +172,114 @@ TEST(EstimatorFlyingStart, StaticModeWaitsAndSaysSo) {
   eo.init_mode = InitMode::kStatic;
   const Track tr = run(d, eo, 2.0, 4.0);
   EXPECT_LT(tr.init_after_s, 0.0) << "static mode started in flight: " << tr.message;
+}
+
+namespace {
+
+struct Recovery {
+  double restart_t = -1.0;       // data time of the reset (asked for, or after kDiverged)
+  double reinit_after_s = -1.0;  // data time from the reset to the next initialization
+  double rms_after_m = 1e9;      // RMS position error over span_s after the re-initialization
+  bool diverged_seen = false;
+  std::string message;
+};
+
+// Runs from t_start; `fault(t, sample)` may corrupt the IMU; at reset_at_t (if > 0) reset() is called
+// as the reset service does; a kDiverged output is answered with reset() as the nodelet and the
+// offline runner do. Then measures the re-initialization and the tracking after it.
+Recovery runWithRecovery(const SimData& d, const EstimatorOptions& eo, double t_start, double reset_at_t,
+                         const std::function<void(double, ImuSample*)>& fault, double span_s) {
+  Estimator est(eo);
+  Recovery rec;
+  std::string w;
+  std::size_t i = 0;
+  while (i < d.imu.size() && d.imu[i].t_s < t_start - 0.05) ++i;
+  std::vector<ImuState> e, g;
+  bool initialized_once = false;
+  double t_reinit = -1.0;
+  for (std::size_t f = 0; f < d.frames.size(); ++f) {
+    const FeatureFrame& fr = d.frames[f];
+    if (fr.t_s < t_start) continue;
+    if (t_reinit >= 0 && fr.t_s > t_reinit + span_s) break;
+    while (i < d.imu.size() && d.imu[i].t_s <= fr.t_s + 0.006) {
+      ImuSample s = d.imu[i++];
+      if (fault) fault(s.t_s, &s);
+      est.addImu(s, &w);
+    }
+    if (reset_at_t > 0 && rec.restart_t < 0 && initialized_once && fr.t_s >= reset_at_t) {
+      est.reset();
+      rec.restart_t = fr.t_s;
+    }
+    EstimatorOutput out;
+    est.addFeatures(fr, &out, &w);
+    if (out.health == Health::kDiverged) {
+      if (rec.restart_t < 0) {
+        rec.diverged_seen = true;
+        rec.restart_t = fr.t_s;
+        rec.message = out.health_message;
+      }
+      est.reset();
+      continue;
+    }
+    if (out.just_initialized) {
+      if (rec.restart_t >= 0 && t_reinit < 0) {
+        t_reinit = fr.t_s;
+        rec.reinit_after_s = fr.t_s - rec.restart_t;
+        rec.message += (rec.message.empty() ? "" : "; ") + out.health_message;
+      }
+      initialized_once = true;
+    }
+    if (t_reinit >= 0 && out.initialized && out.frame_processed) {
+      e.push_back(out.state);
+      g.push_back(d.frame_truth[f]);
+    }
+  }
+  if (!e.empty()) rec.rms_after_m = rmsAligned(e, g);
+  return rec;
+}
+
+}  // namespace
+
+// A reset while flying (the reset service, or an operator): the filter starts again from motion.
+TEST(EstimatorFlyingStart, ResetInFlightReinitializesFromMotion) {
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    const FeatureSimOptions so = livelyFlight(seed);
+    const SimData d = simulate(so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    const Recovery r = runWithRecovery(d, eo, 2.0, 8.0, nullptr, 6.0);
+    std::printf("[reset in flight] seed %u: reset at %.2f s, re-initialized %.2f s later; RMS over the next 6 s "
+                "%.3f m\n  %s\n",
+                seed, r.restart_t, r.reinit_after_s, r.rms_after_m, r.message.c_str());
+    ASSERT_GE(r.restart_t, 0.0) << "never initialized before the reset";
+    EXPECT_GE(r.reinit_after_s, 0.0) << "never re-initialized";
+    EXPECT_LE(r.reinit_after_s, 2.5);  // the dynamic window (1.5 s) and the retry period
+    EXPECT_LT(r.rms_after_m, 0.15);
+  }
+}
+
+// A divergence in the air (the accelerometer reads 3x for 1 s): detected, reset, and once the fault
+// is over the filter starts again from motion and tracks.
+TEST(EstimatorFlyingStart, DivergenceInFlightRecoversFromMotion) {
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    const FeatureSimOptions so = livelyFlight(seed);
+    const SimData d = simulate(so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    const double fault_from = 8.0, fault_to = 9.0;
+    auto fault = [&](double t, ImuSample* s) {
+      if (t >= fault_from && t < fault_to) s->accel_m_s2 *= 3.0;
+    };
+    const Recovery r = runWithRecovery(d, eo, 2.0, -1.0, fault, 6.0);
+    std::printf("[divergence in flight] seed %u: kDiverged at %.2f s (fault %.1f-%.1f s), re-initialized %.2f s "
+                "after the reset; RMS over the next 6 s %.3f m\n  %s\n",
+                seed, r.restart_t, fault_from, fault_to, r.reinit_after_s, r.rms_after_m, r.message.c_str());
+    EXPECT_TRUE(r.diverged_seen);
+    EXPECT_GE(r.restart_t, fault_from);
+    // kDiverged after health_diverged_after_s (1.5 s) of symptoms, which last to the fault's end at
+    // least (measured: 1.50-1.55 s after it; nothing triangulates while the state is off).
+    EXPECT_LE(r.restart_t, fault_to + 2.0);
+    EXPECT_GE(r.reinit_after_s, 0.0) << "never re-initialized";
+    // Tracking again at the latest 3.5 s after the fault is over (measured 2.55-2.60 s).
+    EXPECT_LE(r.restart_t + r.reinit_after_s, fault_to + 3.5);
+    EXPECT_LT(r.rms_after_m, 0.15);
+  }
 }
