@@ -140,6 +140,7 @@ estimator:
   zupt_min_tracked_features: 20      # fewer tracked features: the image cannot tell [count]
   zupt_velocity_std_m_s: 0.01        # noise of the v = 0 measurement (vibration, KLT noise) [m/s]
   zupt_chi2_multiplier: 1.0          # gate: refused when v' S^-1 v > this x chi2_0.95(3) [-]
+  zupt_persist_frames: 10            # still frames refused in a row, then applied with its noise raised to pass the gate [count]
   # Frame queue (IMU arriving after the image, as between nodelets)
   max_pending_frames: 10             # frames waiting for their IMU at most; oldest dropped beyond [count]
   max_frame_imu_wait_s: 0.5          # a frame waiting longer than this (in newer-frame time) is dropped [s]

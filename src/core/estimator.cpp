@@ -103,6 +103,7 @@ struct Estimator::Impl {
     }
     features.clear();
     monitor.reset();
+    zupt_refused_in_row = 0;
     initialized = true;
     diverged = false;
     was_degraded = false;
@@ -165,6 +166,7 @@ struct Estimator::Impl {
   std::uint64_t next_clone_id = 0;
   double last_wait_log_t = -1e300;
   int time_offset_resets = 0;
+  int zupt_refused_in_row = 0;  // still frames whose zero-velocity update the gate refused, in a row
   std::deque<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
 };
@@ -367,8 +369,12 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   keepTimeOffsetPlausible(warning);
   if (frameLooksStill(f, opt.zupt)) {
     t0 = Clock::now();
-    out->zupt_applied = zeroVelocityUpdate(opt.zupt, chi2, &state) == ZuptResult::kApplied;
+    const ZuptResult z = zeroVelocityUpdate(opt.zupt, chi2, &state, zupt_refused_in_row >= opt.zupt.persist_frames);
+    out->zupt_applied = z == ZuptResult::kApplied || z == ZuptResult::kAppliedSoftened;
+    zupt_refused_in_row = z == ZuptResult::kRejectedByGate ? zupt_refused_in_row + 1 : 0;
     out->timings.update_ms += msSince(t0);
+  } else {
+    zupt_refused_in_row = 0;
   }
 
   t0 = Clock::now();

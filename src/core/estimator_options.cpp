@@ -78,6 +78,7 @@ std::string EstimatorOptions::validate() const {
   if (zupt.min_tracked_features < 1) return "zupt_min_tracked_features must be >= 1";
   if (!pos(zupt.velocity_std_m_s)) return "zupt_velocity_std_m_s must be > 0";
   if (!pos(zupt.chi2_multiplier)) return "zupt_chi2_multiplier must be > 0";
+  if (zupt.persist_frames < 1) return "zupt_persist_frames must be >= 1";
   if (max_pending_frames < 1) return "max_pending_frames must be >= 1";
   if (!pos(max_frame_imu_wait_s)) return "max_frame_imu_wait_s must be > 0";
   if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
@@ -138,7 +139,7 @@ void EstimatorOptions::print(std::ostream& os) const {
      << init_ba_std_m_s2 << "\n"
      << "  zupt: enabled " << zupt.enabled << " max_displacement_px " << zupt.max_displacement_px
      << " min_tracked_features " << zupt.min_tracked_features << " velocity_std_m_s " << zupt.velocity_std_m_s
-     << " chi2_multiplier " << zupt.chi2_multiplier << "\n"
+     << " chi2_multiplier " << zupt.chi2_multiplier << " persist_frames " << zupt.persist_frames << "\n"
      << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
      << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
      << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s

@@ -57,3 +57,22 @@ TEST(ZeroVelocity, GateRefusesWhenTheFilterIsSureItMoves) {
   EXPECT_EQ(s.imu.v_b_in_w, Vec3(0.3, 0.0, 0.0));
   EXPECT_EQ(s.P, P_before);
 }
+
+// Softened (after persist_frames refusals in a row): the update passes with its noise raised so that
+// the innovation sits on the gate's threshold; the velocity moves toward zero, not onto it.
+TEST(ZeroVelocity, SoftenedUpdateAfterRefusalsMovesTowardZeroAtTheGate) {
+  const Chi2Table chi2;
+  ZeroVelocityOptions o;
+  FilterState s = stateWithVelocity(Vec3(0.04, 0.0, 0.0), 0.001);  // drifted 4 cm/s, "known" to 1 mm/s
+  FilterState refused = s;
+  ASSERT_EQ(zeroVelocityUpdate(o, chi2, &refused), ZuptResult::kRejectedByGate);
+  ASSERT_EQ(zeroVelocityUpdate(o, chi2, &s, /*soften=*/true), ZuptResult::kAppliedSoftened);
+  const double sigma2 = 0.04 * 0.04 / chi2(3);  // the raised noise
+  const double p = 0.001 * 0.001;
+  EXPECT_NEAR(s.imu.v_b_in_w.x(), 0.04 * sigma2 / (p + sigma2), 1e-9);  // the scalar Kalman mean
+  EXPECT_LT(s.imu.v_b_in_w.x(), 0.04);
+  EXPECT_GT(s.imu.v_b_in_w.x(), 0.0);
+  // A velocity the gate accepts is not softened.
+  FilterState ok = stateWithVelocity(Vec3(0.003, 0.0, 0.0), 0.01);
+  EXPECT_EQ(zeroVelocityUpdate(o, chi2, &ok, true), ZuptResult::kApplied);
+}

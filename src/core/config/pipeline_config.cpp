@@ -270,6 +270,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/zupt_min_tracked_features", &e->zupt.min_tracked_features);
   r->required("estimator/zupt_velocity_std_m_s", &e->zupt.velocity_std_m_s);
   r->required("estimator/zupt_chi2_multiplier", &e->zupt.chi2_multiplier);
+  r->required("estimator/zupt_persist_frames", &e->zupt.persist_frames);
 
   readSize(r, "estimator/max_pending_frames", &e->max_pending_frames);
   r->required("estimator/max_frame_imu_wait_s", &e->max_frame_imu_wait_s);

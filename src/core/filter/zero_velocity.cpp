@@ -1,5 +1,8 @@
 #include "mono_msckf/core/filter/zero_velocity.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <Eigen/Cholesky>
 
 #include "mono_msckf/core/filter/update.h"
@@ -12,6 +15,7 @@ const char* toString(ZuptResult r) {
     case ZuptResult::kApplied: return "zero-velocity update applied";
     case ZuptResult::kRejectedByGate: return "zero-velocity update refused by the chi-square gate";
     case ZuptResult::kFailed: return "zero-velocity update failed (innovation covariance not PD)";
+    case ZuptResult::kAppliedSoftened: return "zero-velocity update applied with its noise raised to pass the gate";
   }
   return "unknown";
 }
@@ -21,16 +25,23 @@ bool frameLooksStill(const FeatureFrame& f, const ZeroVelocityOptions& o) {
          f.max_displacement_px <= o.max_displacement_px;
 }
 
-ZuptResult zeroVelocityUpdate(const ZeroVelocityOptions& o, const Chi2Table& chi2, FilterState* s) {
-  const double sigma2 = o.velocity_std_m_s * o.velocity_std_m_s;
+ZuptResult zeroVelocityUpdate(const ZeroVelocityOptions& o, const Chi2Table& chi2, FilterState* s, bool soften) {
+  double sigma2 = o.velocity_std_m_s * o.velocity_std_m_s;
   const Vec3 r = -s->imu.v_b_in_w;  // measurement 0 minus prediction
-  const Mat3 S = s->P.block<3, 3>(kErrVel, kErrVel) + sigma2 * Mat3::Identity();
-  const double gamma = r.dot(S.ldlt().solve(r));
-  if (!(gamma < o.chi2_multiplier * chi2(3))) return ZuptResult::kRejectedByGate;
+  const Mat3 P_vv = s->P.block<3, 3>(kErrVel, kErrVel);
+  const double threshold = o.chi2_multiplier * chi2(3);
+  const double gamma = r.dot((P_vv + sigma2 * Mat3::Identity()).ldlt().solve(r));
+  bool softened = false;
+  if (!(gamma < threshold)) {
+    if (!soften || !std::isfinite(gamma)) return ZuptResult::kRejectedByGate;
+    // With noise sigma2' >= |r|^2 / threshold, r' (P_vv + sigma2' I)^-1 r <= |r|^2 / sigma2' <= threshold.
+    sigma2 = std::max(sigma2, r.squaredNorm() / threshold);
+    softened = true;
+  }
   Eigen::VectorXd dx;
   if (!kalmanCorrection(Eigen::MatrixXd::Identity(3, 3), r, kErrVel, sigma2, &s->P, &dx)) return ZuptResult::kFailed;
   injectErrorState(dx, s);
-  return ZuptResult::kApplied;
+  return softened ? ZuptResult::kAppliedSoftened : ZuptResult::kApplied;
 }
 
 }  // namespace mono_msckf

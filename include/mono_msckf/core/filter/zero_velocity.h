@@ -5,7 +5,12 @@
 // the IMU and an unknown accelerometer bias of 0.1 m/s^2 drifts the position by 0.5 m in 3 s.
 // A still scene says the velocity is zero: v = 0 is a 3-row measurement H = [0 I 0 ...] on dv,
 // with a small noise for the rotor vibration. A chi-square gate refuses it when the filter is
-// confident that it moves (a slow pass in front of far walls can look still in the image).
+// confident that it moves (a slow pass in front of far walls can look still in the image). But the
+// gate can lock itself out: after a long still spell the velocity covariance is tiny, a vibration
+// burst moves the estimate by a few cm/s, and with no parallax nothing else brings it back (measured
+// on a rendered V1_02 start: refused from then on, 0.16 m of drift before the first visual update).
+// So after persist_frames still frames refused in a row the update is applied softened: its noise
+// raised just enough for the innovation to pass the gate.
 #pragma once
 
 #include "mono_msckf/core/filter/chi2.h"
@@ -20,15 +25,18 @@ struct ZeroVelocityOptions {
   int min_tracked_features = 20;      // fewer: the image cannot tell
   double velocity_std_m_s = 0.01;     // measurement noise of v = 0 (vibration, KLT noise)
   double chi2_multiplier = 1.0;       // gate: v' S^-1 v < multiplier * chi2_0.95(3)
+  int persist_frames = 10;            // still frames refused in a row before a softened update
 };
 
-enum class ZuptResult { kNotStill, kApplied, kRejectedByGate, kFailed };
+enum class ZuptResult { kNotStill, kApplied, kRejectedByGate, kFailed, kAppliedSoftened };
 const char* toString(ZuptResult r);
 
 // True when the frame shows a still scene by the options' thresholds.
 bool frameLooksStill(const FeatureFrame& f, const ZeroVelocityOptions& o);
 
 // Applies v = 0 to the IMU velocity (and, through the covariance, to everything correlated).
-ZuptResult zeroVelocityUpdate(const ZeroVelocityOptions& o, const Chi2Table& chi2, FilterState* s);
+// soften: instead of refusing, raise the noise so that v' S^-1 v equals the gate's threshold.
+ZuptResult zeroVelocityUpdate(const ZeroVelocityOptions& o, const Chi2Table& chi2, FilterState* s,
+                              bool soften = false);
 
 }  // namespace mono_msckf
