@@ -296,8 +296,9 @@ class OfflineRun {
     if (cfg_.estimator.estimate_time_offset)
       std::printf("time offset: timeshift_cam_imu %.3f ms = configured %.3f ms + estimate %.3f ms (std %.3f ms, "
                   "%d implausible resets)\n",
-                  1e3 * (cfg_.timeshift_cam_imu_s + time_offset_s_), 1e3 * cfg_.timeshift_cam_imu_s, 1e3 * time_offset_s_,
-                  1e3 * time_offset_std_s_, time_offset_resets_);
+                  1e3 * (cfg_.timeshift_cam_imu_s + last_initialized_.time_offset_s), 1e3 * cfg_.timeshift_cam_imu_s,
+                  1e3 * last_initialized_.time_offset_s, 1e3 * last_initialized_.time_offset_std_s,
+                  last_initialized_.time_offset_resets);
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
@@ -317,7 +318,7 @@ class OfflineRun {
 
   // The calibration the run ended with, in the formats it can be read back from (camchain, sensor.yaml).
   void writeCalibration() const {
-    if (!have_calibration_) return;
+    if (!last_initialized_.initialized) return;
     std::string summary, error;
     if (writeEstimatedCalibration(args_.out, cfg_, last_initialized_,
                                   "offline runner on " + args_.input + ", " + std::to_string(frames_) + " frames",
@@ -365,7 +366,7 @@ class OfflineRun {
     }
     if (frames_ == 0) first_t_ = t;
     // A frame taken after its stamp (t_d > 0) needs the IMU up to stamp + t_d.
-    feedImuUpTo(t + std::max(0.0, time_offset_s_));
+    feedImuUpTo(t + std::max(0.0, last_initialized_.time_offset_s));
 
     FrameTiming ft;
     ft.t_s = t;
@@ -414,14 +415,10 @@ class OfflineRun {
     }
     if (out.health == Health::kDegraded) ++frames_degraded_;
     if (out.initialized) {
-      have_calibration_ = true;
       last_initialized_ = out;
       // The front-end's rotation prediction (KLT seeds, gyro-steered ORB) uses the estimated bias,
       // with the nodelets' lag (core/frontend/gyro_bias_feedback.h).
       gyro_bias_.addEstimate(out.frame_t_s, out.state.bg_rad_s);
-      time_offset_s_ = out.time_offset_s;
-      time_offset_std_s_ = out.time_offset_std_s;
-      time_offset_resets_ = out.time_offset_resets;
     }
     if (out.initialized) traj_.write(out.state, out.P_imu);
     if (ft) {
@@ -445,11 +442,8 @@ class OfflineRun {
   std::size_t frames_degraded_ = 0;  // frames the health monitor marked kDegraded (symptom, no reset)
   std::size_t warnings_printed_ = 0;
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
-  double time_offset_s_ = 0.0, time_offset_std_s_ = 0.0;  // t_d of the last output
   GyroBiasFeedback gyro_bias_;
-  bool have_calibration_ = false;  // an initialized output was seen: last_initialized_ holds it
-  EstimatorOutput last_initialized_;
-  int time_offset_resets_ = 0;
+  EstimatorOutput last_initialized_;  // the last initialized output: t_d, calibration write-back
   std::vector<double> fe_ms_, be_ms_;
   Clock::time_point run_start_;
   std::string read_error_;
