@@ -94,6 +94,15 @@ estimator:
   estimate_extrinsics: true          # estimate them online (in the error state) [bool]
   extrinsic_rot_std_rad: 0.005       # initial std of the extrinsic rotation [rad]
   extrinsic_pos_std_m: 0.005         # initial std of the extrinsic translation [m]
+  # Camera intrinsics theta = [fx fy cx cy + 4 distortion coefficients], estimated online
+  estimate_intrinsics: true          # calibrate focal lengths, principal point and distortion online [bool]
+  intrinsics_focal_std_px: 1.0       # initial std of fx, fy [px]
+  intrinsics_center_std_px: 1.0      # initial std of cx, cy [px]
+  intrinsics_radial_std: 0.01        # initial std of k1, k2 (radtan) or k1..k4 (equidistant) [-]
+  intrinsics_tangential_std: 0.001   # initial std of p1, p2 (radtan) [-]
+  max_focal_change: 0.05             # implausible beyond this relative focal change, a principal point
+                                     #   outside the image's central half or distortion folding back
+                                     #   inside the image: intrinsics reset to the config [-]
   # Camera-IMU time offset t_d (on top of camera/timeshift_cam_imu_s: image taken at t_cam + shift + t_d)
   estimate_time_offset: true         # estimate t_d online (cameras not hardware-synchronized) [bool]
   time_offset_std_s: 0.01            # initial std of t_d [s]

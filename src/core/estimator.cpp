@@ -12,6 +12,7 @@
 #include "mono_msckf/core/filter/augment.h"
 #include "mono_msckf/core/filter/health.h"
 #include "mono_msckf/core/filter/health_monitor.h"
+#include "mono_msckf/core/filter/measurement.h"
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/filter/window.h"
@@ -73,6 +74,8 @@ struct Estimator::Impl {
     state.estimate_time_offset = opt.estimate_time_offset;
     state.use_fej = opt.use_fej;
     state.extrinsics = opt.extrinsics;
+    state.camera = opt.camera;
+    state.estimate_intrinsics = opt.intrinsicsEstimated();
     initialized = false;
     diverged = false;
     was_degraded = false;
@@ -97,6 +100,10 @@ struct Estimator::Impl {
       state.P.block<3, 3>(15, 15) = Mat3::Identity() * opt.extrinsic_rot_std_rad * opt.extrinsic_rot_std_rad;
       state.P.block<3, 3>(18, 18) = Mat3::Identity() * opt.extrinsic_pos_std_m * opt.extrinsic_pos_std_m;
     }
+    if (state.estimate_intrinsics) {
+      const int n = state.intrinsicDim();
+      state.P.block(state.intrinsicIndex(), state.intrinsicIndex(), n, n) = intrinsicsPrior().asDiagonal();
+    }
     if (state.estimate_time_offset) {
       const int i = state.timeOffsetIndex();
       state.P(i, i) = opt.time_offset_std_s * opt.time_offset_std_s;
@@ -110,8 +117,26 @@ struct Estimator::Impl {
     fast = x;
   }
 
+  // Prior variances of the intrinsics (the first state.intrinsicDim() entries of theta).
+  Eigen::VectorXd intrinsicsPrior() const {
+    const double f2 = opt.intrinsics_focal_std_px * opt.intrinsics_focal_std_px;
+    const double c2 = opt.intrinsics_center_std_px * opt.intrinsics_center_std_px;
+    const double k2 = opt.intrinsics_radial_std * opt.intrinsics_radial_std;
+    const double p2 = opt.intrinsics_tangential_std * opt.intrinsics_tangential_std;
+    CameraParameters var;
+    var << f2, f2, c2, c2, k2, k2, k2, k2;
+    if (state.camera.model() == DistortionModel::kRadTan) var.tail<2>().setConstant(p2);
+    return var.head(state.intrinsicDim());
+  }
+
   void fillOutput(EstimatorOutput* out) const {
     out->initialized = initialized;
+    out->camera_parameters = state.camera.parameters();
+    out->camera_parameters_std.setZero();
+    out->intrinsics_resets = intrinsics_resets;
+    if (initialized && state.estimate_intrinsics && state.consistent())
+      out->camera_parameters_std.head(state.intrinsicDim()) =
+          state.P.diagonal().segment(state.intrinsicIndex(), state.intrinsicDim()).cwiseMax(0.0).cwiseSqrt();
     out->state = state.imu;
     out->extrinsics = state.extrinsics;
     if (initialized && state.estimate_extrinsics && state.consistent())
@@ -139,6 +164,11 @@ struct Estimator::Impl {
   void updateWithTracks(EstimatorOutput* out);
   void augmentAtImageTime();
   bool keepTimeOffsetPlausible(std::string* warning);
+  bool keepIntrinsicsPlausible(std::string* warning);
+  std::string implausibleIntrinsics() const;
+  // Forgets what the filter learnt about state columns [i, i + var.size()): their correlations go
+  // (a block-diagonal split of a PSD matrix stays PSD) and their prior variances return.
+  void restorePrior(int i, const Eigen::VectorXd& var);
   // IMU time of a frame: its stamp (already shifted by the configured timeshift) plus t_d.
   double imuTime(const FeatureFrame& f) const { return f.t_s + state.time_offset_s; }
   void drainPending();
@@ -166,6 +196,7 @@ struct Estimator::Impl {
   std::uint64_t next_clone_id = 0;
   double last_wait_log_t = -1e300;
   int time_offset_resets = 0;
+  int intrinsics_resets = 0;
   int zupt_refused_in_row = 0;  // still frames whose zero-velocity update the gate refused, in a row
   std::deque<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
@@ -256,6 +287,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   static thread_local std::vector<CameraPose> cams;
   static thread_local std::vector<Eigen::Vector2d> uv;
   static thread_local std::vector<int> idx;
+  static thread_local std::vector<Mat28> H_intr;
   features.selectCandidates(opt.min_track_length, opt.max_track_length, &cands);
   accepted.clear();
   const auto t_tri = Clock::now();
@@ -275,12 +307,17 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
       cams.clear();
       uv.clear();
       idx.clear();
+      H_intr.clear();
       for (std::size_t i = 0; i < n_use; ++i) {
         const int k = state.findClone(t->clone_ids[i]);
         if (k < 0) continue;
+        Eigen::Vector2d z = t->uv[i];
+        // The front-end undistorted with the configured calibration; the filter's may have moved.
+        if (state.estimate_intrinsics && !state.camera.undistortNear(t->px[i], t->uv[i], &z)) continue;
         idx.push_back(k);
         cams.push_back(clone_cams[k]);
-        uv.push_back(t->uv[i]);
+        uv.push_back(z);
+        if (state.estimate_intrinsics) H_intr.push_back(intrinsicJacobian(state.camera, z));
       }
       if (static_cast<int>(idx.size()) >= opt.min_track_length) {
         ++out->candidates;
@@ -290,7 +327,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         tri_ms += msSince(t0);
         if (tr == TriangulationResult::kOk) {
           ok = true;  // triangulated: the track is consumed whether or not it passes the gate
-          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf);
+          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf, &H_intr);
           const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
           if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
             ++out->gate_tested;
@@ -367,6 +404,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
 
   updateWithTracks(out);
   keepTimeOffsetPlausible(warning);
+  keepIntrinsicsPlausible(warning);
   if (frameLooksStill(f, opt.zupt)) {
     t0 = Clock::now();
     const ZuptResult z = zeroVelocityUpdate(opt.zupt, chi2, &state, zupt_refused_in_row >= opt.zupt.persist_frames);
@@ -416,19 +454,54 @@ void Estimator::Impl::augmentAtImageTime() {
   augmentClone(next_clone_id, &state, omega_b);
 }
 
+void Estimator::Impl::restorePrior(int i, const Eigen::VectorXd& var) {
+  const int n = static_cast<int>(var.size());
+  state.P.middleRows(i, n).setZero();
+  state.P.middleCols(i, n).setZero();
+  state.P.block(i, i, n, n) = var.asDiagonal();
+}
+
 bool Estimator::Impl::keepTimeOffsetPlausible(std::string* warning) {
   if (!state.estimate_time_offset || std::fabs(state.time_offset_s) <= opt.max_time_offset_s) return true;
   std::ostringstream os;
   os << "time offset estimate " << 1e3 * state.time_offset_s << " ms is beyond max_time_offset_s ("
      << 1e3 * opt.max_time_offset_s << " ms): reset to 0 (the configured timeshift), its prior restored";
   setWarning(warning, os.str());
-  // Dropping its correlations keeps P positive semidefinite (a block-diagonal split of a PSD matrix).
-  const int i = state.timeOffsetIndex();
   state.time_offset_s = 0.0;
-  state.P.row(i).setZero();
-  state.P.col(i).setZero();
-  state.P(i, i) = opt.time_offset_std_s * opt.time_offset_std_s;
+  restorePrior(state.timeOffsetIndex(), Eigen::VectorXd::Constant(1, opt.time_offset_std_s * opt.time_offset_std_s));
   ++time_offset_resets;
+  return false;
+}
+
+std::string Estimator::Impl::implausibleIntrinsics() const {
+  const CameraModel& c = state.camera;
+  const CameraModel& c0 = opt.camera;
+  std::ostringstream os;
+  if (!c.parameters().allFinite()) return "not finite";
+  for (int i = 0; i < 2; ++i) {
+    const double rel = c.intrinsics()[i] / c0.intrinsics()[i] - 1.0;
+    if (std::fabs(rel) > opt.max_focal_change)
+      os << (i == 0 ? "fx" : "fy") << " " << 100.0 * rel << " % from the configured one (max_focal_change "
+         << 100.0 * opt.max_focal_change << " %)";
+  }
+  if (!os.str().empty()) return os.str();
+  if (std::fabs(c.cx() - 0.5 * c.width()) > 0.25 * c.width() || std::fabs(c.cy() - 0.5 * c.height()) > 0.25 * c.height()) {
+    os << "principal point (" << c.cx() << ", " << c.cy() << ") px outside the central half of the image";
+    return os.str();
+  }
+  if (!c.distortionMonotonicOverImage()) return "distortion folds back inside the image";
+  return std::string();
+}
+
+bool Estimator::Impl::keepIntrinsicsPlausible(std::string* warning) {
+  if (!state.estimate_intrinsics) return true;
+  const std::string why = implausibleIntrinsics();
+  if (why.empty()) return true;
+  setWarning(warning, "camera intrinsics estimate implausible (" + why +
+                          "): reset to the configured calibration, its prior restored");
+  state.camera = opt.camera;
+  restorePrior(state.intrinsicIndex(), intrinsicsPrior());
+  ++intrinsics_resets;
   return false;
 }
 

@@ -36,6 +36,15 @@ std::string EstimatorOptions::validate() const {
   if (!extrinsics.p_c_in_b.allFinite()) return "extrinsics.p_c_in_b must be finite";
   if (!pos(extrinsic_rot_std_rad)) return "extrinsic_rot_std_rad must be > 0";
   if (!pos(extrinsic_pos_std_m)) return "extrinsic_pos_std_m must be > 0";
+  if (camera.width() > 0) {
+    const std::string cam = camera.validate();
+    if (!cam.empty()) return "camera: " + cam;
+  }
+  if (!pos(intrinsics_focal_std_px)) return "intrinsics_focal_std_px must be > 0";
+  if (!pos(intrinsics_center_std_px)) return "intrinsics_center_std_px must be > 0";
+  if (!pos(intrinsics_radial_std)) return "intrinsics_radial_std must be > 0";
+  if (!pos(intrinsics_tangential_std)) return "intrinsics_tangential_std must be > 0";
+  if (!(pos(max_focal_change) && max_focal_change < 1.0)) return "max_focal_change must be in (0, 1)";
   if (!pos(time_offset_std_s)) return "time_offset_std_s must be > 0";
   if (!pos(max_time_offset_s)) return "max_time_offset_s must be > 0";
   if (!pos(focal_length_px)) return "focal_length_px must be > 0";
@@ -115,6 +124,11 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  p_c_in_b [m]: " << extrinsics.p_c_in_b.transpose() << "\n"
      << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
      << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
+     << "  estimate_intrinsics: " << estimate_intrinsics
+     << (estimate_intrinsics && camera.width() == 0 ? " (no camera model given: intrinsics fixed)" : "")
+     << "  intrinsics std: focal_px " << intrinsics_focal_std_px << " center_px " << intrinsics_center_std_px
+     << " radial " << intrinsics_radial_std << " tangential " << intrinsics_tangential_std
+     << "  max_focal_change: " << max_focal_change << "\n"
      << "  estimate_time_offset: " << estimate_time_offset << "  time_offset_std_s: " << time_offset_std_s
      << "  max_time_offset_s: " << max_time_offset_s << "\n"
      << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px

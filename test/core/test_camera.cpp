@@ -162,3 +162,72 @@ TEST(CameraModel, RejectsPointsBehindAndBadParameters) {
   EXPECT_NE(CameraModel(DistortionModel::kRadTan, Eigen::Vector4d(400, 400, 300, 200), Eigen::Vector4d::Zero(), 0, 480)
                 .validate(), "");
 }
+
+// Online calibration: d px / d theta against central differences, both distortion models, over
+// the whole image (points undistorted from a pixel grid).
+TEST(CameraModel, ParameterJacobianMatchesNumeric) {
+  for (const CameraModel& cam : {eurocCamera(), fisheyeCamera()}) {
+    double max_rel = 0.0;
+    for (int v = 10; v < cam.height(); v += 90) {
+      for (int u = 10; u < cam.width(); u += 120) {
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(cam.undistort(Eigen::Vector2d(u, v), &uv));
+        const Mat28 J = cam.parameterJacobian(uv);
+        for (int j = 0; j < cam.numParameters(); ++j) {
+          const double h = j < 4 ? 1e-4 : 1e-7;
+          CameraModel a = cam, b = cam;
+          CameraParameters ta = cam.parameters(), tb = cam.parameters();
+          ta[j] += h;
+          tb[j] -= h;
+          a.setParameters(ta);
+          b.setParameters(tb);
+          const Eigen::Vector2d num = (a.distort(uv) - b.distort(uv)) / (2.0 * h);
+          max_rel = std::max(max_rel, (J.col(j) - num).norm() / std::max(1.0, num.norm()));
+        }
+      }
+    }
+    std::printf("[camera] %s: d px / d theta, max error vs numeric %.2e (relative, floor 1)\n",
+                toString(cam.model()), max_rel);
+    EXPECT_LT(max_rel, 1e-5) << toString(cam.model());
+  }
+}
+
+TEST(CameraModel, UndistortNearAgreesWithUndistortAfterTheParametersMove) {
+  for (const CameraModel& cam : {eurocCamera(), fisheyeCamera()}) {
+    CameraModel moved = cam;
+    CameraParameters t = cam.parameters();
+    t.head<4>() += Eigen::Vector4d(0.02 * t[0], -0.015 * t[1], 3.0, -2.0);  // 2 % focal, 3 px centre
+    t[4] += 0.01;
+    moved.setParameters(t);
+    double max_err = 0.0;
+    for (int v = 5; v < cam.height(); v += 47) {
+      for (int u = 5; u < cam.width(); u += 61) {
+        const Eigen::Vector2d px(u, v);
+        Eigen::Vector2d before, near, scratch;
+        ASSERT_TRUE(cam.undistort(px, &before));
+        ASSERT_TRUE(moved.undistortNear(px, before, &near));
+        ASSERT_TRUE(moved.undistort(px, &scratch));
+        max_err = std::max(max_err, (moved.distort(near) - px).norm());
+        EXPECT_LT((near - scratch).norm(), 1e-9);
+      }
+    }
+    EXPECT_LT(max_err, 1e-8) << toString(cam.model());
+  }
+}
+
+TEST(CameraModel, DistortionMonotonicOverImage) {
+  EXPECT_TRUE(eurocCamera().distortionMonotonicOverImage());
+  EXPECT_TRUE(fisheyeCamera().distortionMonotonicOverImage());
+  // k1 = -0.6 folds radtan back at r^2 = 1/1.8, inside EuRoC's corner (r ~ 0.97 distorted).
+  CameraModel folded = eurocCamera();
+  CameraParameters t = folded.parameters();
+  t[4] = -0.6;
+  t[5] = 0.0;
+  folded.setParameters(t);
+  EXPECT_FALSE(folded.distortionMonotonicOverImage());
+  CameraModel fish = fisheyeCamera();
+  t = fish.parameters();
+  t[4] = -0.5;  // theta_d = theta (1 - 0.5 theta^2 + ...): turns at ~47 deg
+  fish.setParameters(t);
+  EXPECT_FALSE(fish.distortionMonotonicOverImage());
+}

@@ -277,6 +277,7 @@ TEST(PipelineConfig, EurocYamlEqualsTheComponentDefaults) {
   // Calibration-derived fields come from camera/ and imu/, not from the estimator defaults.
   def.extrinsics = cfg.estimator.extrinsics;
   def.focal_length_px = cfg.estimator.focal_length_px;
+  def.camera = cfg.estimator.camera;
   def.propagator.noise = cfg.estimator.propagator.noise;
   std::ostringstream le, de;
   cfg.estimator.print(le);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "mono_msckf/core/filter/measurement.h"
+#include "mono_msckf/core/camera/camera_model.h"
 
 using namespace mono_msckf;
 
@@ -96,4 +97,41 @@ TEST(FilterMeasurement, PointBehindCameraIsRejected) {
   const Vec3 behind = cam.R_w_c * Vec3(0.1, 0.1, -2.0) + cam.p_c_in_w;
   ObservationJacobian J;
   EXPECT_FALSE(observe(s.c, s.e, behind, Eigen::Vector2d::Zero(), &J));
+}
+
+// The normalized residual u(px; theta) - pi(p_c) of a fixed pixel: with theta_true = theta +
+// dtheta it is H_theta dtheta to first order, i.e. H_theta = -d u(px; theta) / d theta.
+TEST(FilterMeasurement, IntrinsicJacobianMatchesNumericalUndistortion) {
+  const CameraModel radtan(DistortionModel::kRadTan, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375),
+                           Eigen::Vector4d(-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05), 752, 480);
+  const CameraModel equi(DistortionModel::kEquidistant, Eigen::Vector4d(350.0, 351.0, 376.0, 240.5),
+                         Eigen::Vector4d(-0.0073, 0.0442, -0.0406, 0.0071), 752, 480);
+  for (const CameraModel& cam : {radtan, equi}) {
+    double worst = 0.0;
+    for (int v = 20; v < 480; v += 110) {
+      for (int u = 20; u < 752; u += 140) {
+        const Eigen::Vector2d px(u, v);
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(cam.undistort(px, &uv));
+        const Mat28 H = intrinsicJacobian(cam, uv);
+        for (int j = 0; j < cam.numParameters(); ++j) {
+          const double h = j < 4 ? 1e-4 : 1e-7;
+          CameraModel a = cam, b = cam;
+          CameraParameters ta = cam.parameters(), tb = cam.parameters();
+          ta[j] += h;
+          tb[j] -= h;
+          a.setParameters(ta);
+          b.setParameters(tb);
+          Eigen::Vector2d ua, ub;
+          ASSERT_TRUE(a.undistort(px, &ua));
+          ASSERT_TRUE(b.undistort(px, &ub));
+          const Eigen::Vector2d num = -(ua - ub) / (2.0 * h);
+          worst = std::max(worst, (H.col(j) - num).norm() / std::max(1e-3, num.norm()));
+        }
+      }
+    }
+    std::printf("[jacobians] %s intrinsics: worst relative difference analytic vs numerical %.2e\n",
+                toString(cam.model()), worst);
+    EXPECT_LT(worst, 1e-5) << toString(cam.model());
+  }
 }

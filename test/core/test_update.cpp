@@ -21,11 +21,29 @@ struct Problem {
   std::vector<ProjectedFeature> features;
 };
 
-Problem randomProblem(std::mt19937& rng, int clones, int n_features) {
+// EuRoC cam0-like radtan camera (the intrinsics block is 8 wide).
+CameraModel eurocLikeCamera() {
+  return CameraModel(DistortionModel::kRadTan, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375),
+                     Eigen::Vector4d(-0.2834, 0.0740, 0.0002, 0.0000176), 752, 480);
+}
+
+// Copies a feature's compact H into the rows starting at `row` of a full-width H whose column 0
+// is state column c0.
+void scatter(const ProjectedFeature& f, int row, int c0, Eigen::MatrixXd* H) {
+  int col = 0;
+  for (const ColumnBlock& b : f.blocks) {
+    H->block(row, b.index - c0, f.H.rows(), b.width) = f.H.block(0, col, f.H.rows(), b.width);
+    col += b.width;
+  }
+}
+
+Problem randomProblem(std::mt19937& rng, int clones, int n_features, bool intrinsics = false) {
   std::normal_distribution<double> N(0.0, 1.0);
   Problem pr;
   FilterState& s = pr.s;
   s.estimate_extrinsics = true;
+  s.estimate_intrinsics = intrinsics;
+  s.camera = eurocLikeCamera();
   s.extrinsics.p_c_in_b = Vec3(0.05, 0.0, 0.0);
   for (int k = 0; k < clones; ++k) {
     Clone c;
@@ -43,14 +61,17 @@ Problem randomProblem(std::mt19937& rng, int clones, int n_features) {
     const int first = f % (clones - len + 1);
     std::vector<int> idx;
     std::vector<Eigen::Vector2d> uv;
+    std::vector<Mat28> H_intr;
     for (int k = first; k < first + len; ++k) {
       Eigen::Vector2d z;
       project(s.clones[k], s.extrinsics, p, &z);
       idx.push_back(k);
       uv.push_back(z + kSigma * Eigen::Vector2d(N(rng), N(rng)));
+      H_intr.push_back(intrinsicJacobian(s.camera, uv.back()));
     }
     ProjectedFeature pf;
-    if (buildProjectedFeature(s, idx, uv, p + 0.01 * Vec3(N(rng), N(rng), N(rng)), &pf)) pr.features.push_back(pf);
+    if (buildProjectedFeature(s, idx, uv, p + 0.01 * Vec3(N(rng), N(rng), N(rng)), &pf, &H_intr))
+      pr.features.push_back(pf);
   }
   return pr;
 }
@@ -65,7 +86,7 @@ void referenceUpdate(const Problem& pr, Eigen::MatrixXd* P, Eigen::VectorXd* dx)
   int row = 0;
   for (const auto& f : pr.features) {
     const int fr = static_cast<int>(f.r.size());
-    for (std::size_t b = 0; b < f.blocks.size(); ++b) H.block(row, f.blocks[b], fr, 6) = f.H.block(0, 6 * b, fr, 6);
+    scatter(f, row, 0, &H);
     r.segment(row, fr) = f.r;
     row += fr;
   }
@@ -78,9 +99,13 @@ void referenceUpdate(const Problem& pr, Eigen::MatrixXd* P, Eigen::VectorXd* dx)
 }
 }  // namespace
 
-TEST(Update, CompressedEqualsUncompressed) {
+class UpdateWithAndWithoutIntrinsics : public ::testing::TestWithParam<bool> {};
+
+TEST_P(UpdateWithAndWithoutIntrinsics, CompressedEqualsUncompressed) {
   std::mt19937 rng(1);
-  const Problem pr = randomProblem(rng, 12, 40);
+  const Problem pr = randomProblem(rng, 12, 40, GetParam());
+  ASSERT_EQ(pr.features.size(), 40u);
+  ASSERT_EQ(pr.features[0].blocks.size(), GetParam() ? 2u + 3u : 1u + 3u);
   Eigen::MatrixXd P_ref;
   Eigen::VectorXd dx_ref;
   referenceUpdate(pr, &P_ref, &dx_ref);
@@ -96,7 +121,7 @@ TEST(Update, CompressedEqualsUncompressed) {
     int row = 0;
     for (const auto& f : pr.features) {
       const int fr = static_cast<int>(f.r.size());
-      for (std::size_t b = 0; b < f.blocks.size(); ++b) H.block(row, f.blocks[b] - c0, fr, 6) = f.H.block(0, 6 * b, fr, 6);
+      scatter(f, row, c0, &H);
       r.segment(row, fr) = f.r;
       row += fr;
     }
@@ -123,7 +148,14 @@ TEST(Update, CompressedEqualsUncompressed) {
   ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
   EXPECT_LT((s.P - P_ref).norm() / P_ref.norm(), 1e-9);
   EXPECT_LT((s.clones[3].p_b_in_w - pr.s.clones[3].p_b_in_w - dx_ref.segment<3>(pr.s.cloneIndex(3) + 3)).norm(), 1e-12);
+  if (GetParam()) {  // the intrinsics block is injected additively
+    const CameraParameters moved = s.camera.parameters() - pr.s.camera.parameters();
+    EXPECT_LT((moved - dx_ref.segment<8>(pr.s.intrinsicIndex())).norm(), 1e-12);
+    EXPECT_GT(dx_ref.segment<8>(pr.s.intrinsicIndex()).norm(), 1e-6);
+  }
 }
+
+INSTANTIATE_TEST_SUITE_P(Update, UpdateWithAndWithoutIntrinsics, ::testing::Bool());
 
 TEST(Update, NullspaceRemovesFeatureDependence) {
   // The projected residual must not change (to first order) when the feature estimate moves:

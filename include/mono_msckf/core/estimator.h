@@ -33,6 +33,11 @@ struct EstimatorOutput {
   ImuState state;                                   // at the frame time
   Extrinsics extrinsics;
   Eigen::Matrix<double, 6, 6> P_extrinsics = Eigen::Matrix<double, 6, 6>::Zero();  // [dtheta_bc, dp_c_in_b]; 0 if fixed
+  // Camera calibration theta = [fx fy cx cy d0..d3] the filter models the camera with (the
+  // configured one when fixed) and the std of each entry (0 when fixed or unused).
+  Eigen::Matrix<double, 8, 1> camera_parameters = Eigen::Matrix<double, 8, 1>::Zero();
+  Eigen::Matrix<double, 8, 1> camera_parameters_std = Eigen::Matrix<double, 8, 1>::Zero();
+  int intrinsics_resets = 0;                        // implausible intrinsics reset to the config
   double time_offset_s = 0.0;                       // t_d estimate (filter/state.h), on top of the
   double time_offset_std_s = 0.0;                   //   configured timeshift; std 0 when not estimated
   int time_offset_resets = 0;                       // implausible t_d reset to 0 (since construction)

@@ -6,6 +6,7 @@
 #include <ostream>
 #include <string>
 
+#include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
@@ -36,6 +37,21 @@ struct EstimatorOptions {
   bool estimate_extrinsics = true;              // false: fixed, not in the error state
   double extrinsic_rot_std_rad = 0.005;         // initial std of dtheta_bc (body-frame error)
   double extrinsic_pos_std_m = 0.005;           // initial std of p_c_in_b
+
+  // --- Camera intrinsics (filter/state.h: theta = [fx fy cx cy d0..d3], filter/measurement.h) ----
+  CameraModel camera;                           // the calibration the features were undistorted with;
+                                                //   none given (resolution 0): intrinsics stay fixed
+  bool estimate_intrinsics = true;              // false, or no camera: fixed, not in the error state
+  double intrinsics_focal_std_px = 1.0;         // initial std of fx, fy
+  double intrinsics_center_std_px = 1.0;        // initial std of cx, cy
+  double intrinsics_radial_std = 0.01;          // initial std of k1, k2 (radtan) / k1..k4 (equidistant)
+  double intrinsics_tangential_std = 0.001;     // initial std of p1, p2 (radtan)
+  double max_focal_change = 0.05;               // implausible: a focal length this far (relative) from
+                                                //   the configured one, a principal point outside the
+                                                //   central half of the image, or distortion that folds
+                                                //   back inside the image: intrinsics reset to the config
+  // True when the intrinsics are estimated: asked for and a camera given.
+  bool intrinsicsEstimated() const { return estimate_intrinsics && camera.width() > 0; }
 
   // --- Camera-IMU time offset (filter/state.h: t_d, on top of the configured timeshift) ---------
   bool estimate_time_offset = true;             // false: t_d fixed at 0, not in the error state

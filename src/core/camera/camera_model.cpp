@@ -110,9 +110,26 @@ bool CameraModel::undistort(const Eigen::Vector2d& px, Eigen::Vector2d* uv_norm)
     return true;
   }
   if (model_ == DistortionModel::kEquidistant) return undistortEquidistant(target, uv_norm);
-  // Gauss-Newton on distortNormalized(x) = target, starting from the distorted point itself:
-  // quadratic convergence, a handful of iterations over the whole EuRoC image.
-  Eigen::Vector2d x = target;
+  // From the distorted point itself: quadratic convergence, a handful of iterations over the
+  // whole EuRoC image.
+  return solveDistortion(target, target, uv_norm);
+}
+
+bool CameraModel::undistortNear(const Eigen::Vector2d& px, const Eigen::Vector2d& guess,
+                                Eigen::Vector2d* uv_norm) const {
+  if (!px.allFinite()) return false;
+  const Eigen::Vector2d target((px.x() - cx()) / fx(), (px.y() - cy()) / fy());
+  if (model_ == DistortionModel::kNone) {
+    *uv_norm = target;
+    return true;
+  }
+  if (solveDistortion(target, guess.allFinite() ? guess : target, uv_norm)) return true;
+  return undistort(px, uv_norm);
+}
+
+bool CameraModel::solveDistortion(const Eigen::Vector2d& target, const Eigen::Vector2d& x0,
+                                  Eigen::Vector2d* uv_norm) const {
+  Eigen::Vector2d x = x0;
   const double tol_norm = 1e-10 / std::max(fx(), fy());  // 1e-10 px
   for (int it = 0; it < 30; ++it) {
     Eigen::Matrix2d J;
@@ -182,6 +199,77 @@ bool CameraModel::project(const Vec3& p_c, Eigen::Vector2d* px, Eigen::Matrix<do
     *J = Jd * Jn;
   }
   return true;
+}
+
+CameraParameters CameraModel::parameters() const {
+  CameraParameters theta;
+  theta << intrinsics_, distortion_;
+  return theta;
+}
+
+void CameraModel::setParameters(const CameraParameters& theta) {
+  intrinsics_ = theta.head<4>();
+  distortion_ = model_ == DistortionModel::kNone ? Eigen::Vector4d::Zero() : Eigen::Vector4d(theta.tail<4>());
+}
+
+Mat28 CameraModel::parameterJacobian(const Eigen::Vector2d& uv_norm) const {
+  const Eigen::Vector2d d = distortNormalized(uv_norm, nullptr);
+  Mat28 J = Mat28::Zero();
+  J(0, 0) = d.x();
+  J(1, 1) = d.y();
+  J(0, 2) = 1.0;
+  J(1, 3) = 1.0;
+  const double x = uv_norm.x(), y = uv_norm.y();
+  // d (x_d, y_d) / d coefficient, then scaled by the focal lengths.
+  Eigen::Matrix<double, 2, 4> Jd = Eigen::Matrix<double, 2, 4>::Zero();
+  switch (model_) {
+    case DistortionModel::kNone: return J;
+    case DistortionModel::kRadTan: {
+      const double r2 = x * x + y * y;
+      Jd << x * r2, x * r2 * r2, 2.0 * x * y, r2 + 2.0 * x * x,
+            y * r2, y * r2 * r2, r2 + 2.0 * y * y, 2.0 * x * y;
+      break;
+    }
+    case DistortionModel::kEquidistant: {
+      const double r = std::sqrt(x * x + y * y);
+      if (r < 1e-10) break;  // theta^(2i+1) / r -> 0
+      const double th = std::atan(r), th2 = th * th;
+      double thp = th * th2;  // theta^3, theta^5, ...
+      for (int i = 0; i < 4; ++i, thp *= th2) Jd.col(i) = (thp / r) * uv_norm;
+      break;
+    }
+  }
+  J.block<1, 4>(0, 4) = fx() * Jd.row(0);
+  J.block<1, 4>(1, 4) = fy() * Jd.row(1);
+  return J;
+}
+
+bool CameraModel::distortionMonotonicOverImage() const {
+  if (model_ == DistortionModel::kNone) return true;
+  // Farthest image corner as a distorted normalized radius.
+  double rho_corner = 0.0;
+  for (double u : {0.0, static_cast<double>(width_ - 1)})
+    for (double v : {0.0, static_cast<double>(height_ - 1)})
+      rho_corner = std::max(rho_corner, std::hypot((u - cx()) / fx(), (v - cy()) / fy()));
+  // March the undistorted radius r outwards: the distorted radius rho(r) (the radial part; the
+  // tangential terms are small and cannot fold the image) must increase until it reaches the corner.
+  const double dr = 0.005 * std::max(rho_corner, 1e-3);
+  double prev = 0.0;
+  for (int i = 1; i <= 4000; ++i) {
+    const double r = dr * i;
+    double rho = 0.0;
+    if (model_ == DistortionModel::kRadTan) {
+      const double r2 = r * r;
+      rho = r * (1.0 + distortion_[0] * r2 + distortion_[1] * r2 * r2);
+    } else {
+      const double th = std::atan(r), th2 = th * th;
+      rho = th * (1.0 + th2 * (distortion_[0] + th2 * (distortion_[1] + th2 * (distortion_[2] + th2 * distortion_[3]))));
+    }
+    if (!(rho > prev)) return false;
+    if (rho >= rho_corner) return true;
+    prev = rho;
+  }
+  return false;  // the radial map saturates before the corner (20x its radius undistorted)
 }
 
 bool CameraModel::backProject(const Eigen::Vector2d& px, Vec3* ray) const {

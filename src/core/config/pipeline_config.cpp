@@ -224,6 +224,12 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/estimate_extrinsics", &e->estimate_extrinsics);
   r->required("estimator/extrinsic_rot_std_rad", &e->extrinsic_rot_std_rad);
   r->required("estimator/extrinsic_pos_std_m", &e->extrinsic_pos_std_m);
+  r->required("estimator/estimate_intrinsics", &e->estimate_intrinsics);
+  r->required("estimator/intrinsics_focal_std_px", &e->intrinsics_focal_std_px);
+  r->required("estimator/intrinsics_center_std_px", &e->intrinsics_center_std_px);
+  r->required("estimator/intrinsics_radial_std", &e->intrinsics_radial_std);
+  r->required("estimator/intrinsics_tangential_std", &e->intrinsics_tangential_std);
+  r->required("estimator/max_focal_change", &e->max_focal_change);
   r->required("estimator/estimate_time_offset", &e->estimate_time_offset);
   r->required("estimator/time_offset_std_s", &e->time_offset_std_s);
   r->required("estimator/max_time_offset_s", &e->max_time_offset_s);
@@ -315,6 +321,7 @@ void readPipelineConfig(ParamReader* reader, const std::string& base_dir, Pipeli
 
 std::string PipelineConfig::finalizeAndValidate() {
   estimator.extrinsics = camera.extrinsics;
+  if (camera.validate().empty()) estimator.camera = camera.cameraModel();
   // The estimator converts pixel figures (noise, thresholds) with one focal length.
   estimator.focal_length_px = 0.5 * (camera.intrinsics[0] + camera.intrinsics[1]);
   std::string out;

@@ -1,5 +1,7 @@
 #include "mono_msckf/core/filter/measurement.h"
 
+#include <Eigen/LU>
+
 namespace mono_msckf {
 
 namespace {
@@ -37,6 +39,12 @@ bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Ei
   out->H_extrinsic.rightCols<3>() = -J_b;
   out->depth_m = p_in_c.z();
   return true;
+}
+
+Mat28 intrinsicJacobian(const CameraModel& camera, const Eigen::Vector2d& uv) {
+  Eigen::Matrix2d J_px_uv;
+  camera.distort(uv, &J_px_uv);
+  return J_px_uv.inverse() * camera.parameterJacobian(uv);
 }
 
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,

@@ -33,6 +33,11 @@ void injectErrorState(const Eigen::VectorXd& dx, FilterState* s) {
     s->extrinsics.q_b_c = correctLeft(s->extrinsics.q_b_c, dx.segment<3>(e));
     s->extrinsics.p_c_in_b += dx.segment<3>(e + 3);
   }
+  if (s->estimate_intrinsics) {
+    CameraParameters theta = s->camera.parameters();
+    theta.head(s->intrinsicDim()) += dx.segment(s->intrinsicIndex(), s->intrinsicDim());
+    s->camera.setParameters(theta);
+  }
   if (s->estimate_time_offset) s->time_offset_s += dx(s->timeOffsetIndex());
   for (std::size_t k = 0; k < s->clones.size(); ++k) {
     const int i = s->cloneIndex(static_cast<int>(k));

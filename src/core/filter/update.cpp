@@ -13,26 +13,35 @@ namespace mono_msckf {
 
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out) {
+                           ProjectedFeature* out, const std::vector<Mat28>* H_intrinsics) {
   const int m = static_cast<int>(clone_idx.size());
   const int rows = 2 * m;
   if (rows <= 3) return false;
-  const int ext_blocks = s.estimate_extrinsics ? 1 : 0;
-  const int nb = ext_blocks + m;
+  const bool intr = s.estimate_intrinsics && H_intrinsics != nullptr && H_intrinsics->size() == clone_idx.size();
+  if (s.estimate_intrinsics && !intr) return false;
   out->blocks.clear();
-  if (ext_blocks) out->blocks.push_back(s.extrinsicIndex());
-  for (int k : clone_idx) out->blocks.push_back(s.cloneIndex(k));
+  int cols = 0;
+  auto add_block = [&](int index, int width) {
+    out->blocks.push_back(ColumnBlock{index, width});
+    cols += width;
+  };
+  if (s.estimate_extrinsics) add_block(s.extrinsicIndex(), 6);
+  if (intr) add_block(s.intrinsicIndex(), s.intrinsicDim());
+  const int c_clones = cols;  // column of the first clone block
+  for (int k : clone_idx) add_block(s.cloneIndex(k), 6);
 
   // [H_x | H_f | r] together so one set of reflections projects all of it.
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(rows, 6 * nb + 4);
-  const int cf = 6 * nb;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(rows, cols + 4);
+  const int cf = cols;
+  const int nk = s.intrinsicDim();
   ObservationJacobian J;
   for (int i = 0; i < m; ++i) {
     const bool ok = s.use_fej ? observeFej(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)
                               : observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J);
     if (!ok) return false;
-    A.block<2, 6>(2 * i, 6 * (ext_blocks + i)) = J.H_clone;
-    if (ext_blocks) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
+    A.block<2, 6>(2 * i, c_clones + 6 * i) = J.H_clone;
+    if (s.estimate_extrinsics) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
+    if (intr) A.block(2 * i, c_clones - nk, 2, nk) = (*H_intrinsics)[i].leftCols(nk);
     A.block<2, 3>(2 * i, cf) = J.H_feature;
     A.block<2, 1>(2 * i, cf + 3) = J.residual;
   }
@@ -49,10 +58,12 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
 
 bool passesGate(const FilterState& s, double sigma2, double multiplier, const Chi2Table& chi2,
                 ProjectedFeature* f) {
-  const int nb = static_cast<int>(f->blocks.size());
-  Eigen::MatrixXd Psub(6 * nb, 6 * nb);
-  for (int a = 0; a < nb; ++a)
-    for (int b = 0; b < nb; ++b) Psub.block<6, 6>(6 * a, 6 * b) = s.P.block<6, 6>(f->blocks[a], f->blocks[b]);
+  const int n = static_cast<int>(f->H.cols());
+  Eigen::MatrixXd Psub(n, n);
+  for (int a = 0, ca = 0; a < static_cast<int>(f->blocks.size()); ca += f->blocks[a].width, ++a)
+    for (int b = 0, cb = 0; b < static_cast<int>(f->blocks.size()); cb += f->blocks[b].width, ++b)
+      Psub.block(ca, cb, f->blocks[a].width, f->blocks[b].width) =
+          s.P.block(f->blocks[a].index, f->blocks[b].index, f->blocks[a].width, f->blocks[b].width);
   Eigen::MatrixXd S = f->H * Psub.selfadjointView<Eigen::Lower>() * f->H.transpose();
   S.diagonal().array() += sigma2;
   Eigen::LLT<Eigen::MatrixXd> llt(S);
@@ -140,9 +151,8 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
     if (stats) *stats = st;
     return false;
   }
-  // Active 6-column blocks (the stacked matrix skips columns no feature touches, the IMU block
-  // included: the camera does not observe it directly).
-  const int c0 = kImuErrorDim;  // first non-IMU column (extrinsics, t_d or the first clone)
+  // The stacked matrix skips the IMU block: the camera does not observe it directly.
+  const int c0 = kImuErrorDim;  // first non-IMU column (extrinsics, intrinsics, t_d or the first clone)
   const int n_non_imu = s->dim() - c0;
   int rows = 0;
   for (const auto& f : features) rows += static_cast<int>(f.r.size());
@@ -151,8 +161,11 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
   int row = 0;
   for (const auto& f : features) {
     const int fr = static_cast<int>(f.r.size());
-    for (std::size_t b = 0; b < f.blocks.size(); ++b)
-      H.block(row, f.blocks[b] - c0, fr, 6) = f.H.block(0, 6 * b, fr, 6);
+    int col = 0;
+    for (const ColumnBlock& b : f.blocks) {
+      H.block(row, b.index - c0, fr, b.width) = f.H.block(0, col, fr, b.width);
+      col += b.width;
+    }
     r.segment(row, fr) = f.r;
     row += fr;
   }

@@ -18,6 +18,7 @@ void FeatureMap::addFrame(std::uint64_t clone_id, const FeatureFrame& frame) {
     if (t.seen_in_newest) continue;  // duplicate id within one frame: keep the first
     t.clone_ids.push_back(clone_id);
     t.uv.push_back(o.uv_norm);
+    t.px.push_back(o.px.cast<double>());
     t.seen_in_newest = true;
   }
 }
@@ -59,6 +60,7 @@ void FeatureMap::finish(const UpdateCandidate& c, bool used) {
     FeatureTrack& t = it->second;
     t.clone_ids.erase(t.clone_ids.begin(), t.clone_ids.end() - 1);
     t.uv.erase(t.uv.begin(), t.uv.end() - 1);
+    t.px.erase(t.px.begin(), t.px.end() - 1);
   }
 }
 
@@ -68,6 +70,7 @@ void FeatureMap::removeClone(std::uint64_t clone_id) {
     auto pos = std::find(t.clone_ids.begin(), t.clone_ids.end(), clone_id);
     if (pos != t.clone_ids.end()) {
       t.uv.erase(t.uv.begin() + (pos - t.clone_ids.begin()));
+      t.px.erase(t.px.begin() + (pos - t.clone_ids.begin()));
       t.clone_ids.erase(pos);
     }
     if (t.clone_ids.empty()) it = tracks_.erase(it); else ++it;

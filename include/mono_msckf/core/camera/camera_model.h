@@ -23,6 +23,11 @@ namespace mono_msckf {
 enum class DistortionModel { kNone, kRadTan, kEquidistant };
 const char* toString(DistortionModel m);
 
+// Calibration parameters theta = [fx, fy, cx, cy, d0, d1, d2, d3]: px, then the four distortion
+// coefficients in the order above (unused for kNone, which has 4 parameters).
+using CameraParameters = Eigen::Matrix<double, 8, 1>;
+using Mat28 = Eigen::Matrix<double, 2, 8>;
+
 class CameraModel {
  public:
   CameraModel() = default;
@@ -55,6 +60,19 @@ class CameraModel {
   bool project(const Vec3& p_c, Eigen::Vector2d* px, Eigen::Matrix<double, 2, 3>* J = nullptr) const;
   // Unit-depth ray (x, y, 1) of a pixel.
   bool backProject(const Eigen::Vector2d& px, Vec3* ray) const;
+  // undistort() by Gauss-Newton from a nearby guess (the undistortion of px under slightly different
+  // parameters): two or three iterations instead of a solve from scratch.
+  bool undistortNear(const Eigen::Vector2d& px, const Eigen::Vector2d& guess, Eigen::Vector2d* uv_norm) const;
+
+  // Online calibration. numParameters(): 4 for kNone, else 8 (columns and entries beyond are zero).
+  int numParameters() const { return model_ == DistortionModel::kNone ? 4 : 8; }
+  CameraParameters parameters() const;
+  void setParameters(const CameraParameters& theta);
+  // d px / d theta of distort() at uv_norm.
+  Mat28 parameterJacobian(const Eigen::Vector2d& uv_norm) const;
+  // False when the radial distortion folds back (its derivative along the radius reaches zero)
+  // anywhere out to the farthest image corner: the calibration no longer maps the image one-to-one.
+  bool distortionMonotonicOverImage() const;
 
   bool inImage(const Eigen::Vector2d& px, double margin_px = 0.0) const {
     return px.x() >= margin_px && px.y() >= margin_px && px.x() <= width_ - 1 - margin_px &&
@@ -65,6 +83,8 @@ class CameraModel {
   // Distortion in normalized coordinates, with its 2x2 Jacobian.
   Eigen::Vector2d distortNormalized(const Eigen::Vector2d& x, Eigen::Matrix2d* J) const;
   bool undistortEquidistant(const Eigen::Vector2d& target, Eigen::Vector2d* uv_norm) const;
+  // Gauss-Newton on distortNormalized(x) = target from x0.
+  bool solveDistortion(const Eigen::Vector2d& target, const Eigen::Vector2d& x0, Eigen::Vector2d* uv_norm) const;
 
   DistortionModel model_ = DistortionModel::kNone;
   Eigen::Vector4d intrinsics_ = Eigen::Vector4d(1.0, 1.0, 0.0, 0.0);

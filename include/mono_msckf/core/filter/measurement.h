@@ -9,6 +9,13 @@
 //   d p_in_c / d dtheta_bc    = R_b_c^T [(p_in_b - p_c_in_b) x]
 //   d p_in_c / d dp_c_in_b    = -R_b_c^T
 //   d p_in_c / d p_f          =  R_b_c^T R_w_b^T
+//
+// Intrinsics (online calibration): the measurement is the raw pixel px; it enters as its
+// undistortion z = u(px; theta) under the current calibration theta (camera/camera_model.h), so the
+// residual z - pi(p_in_c) also depends on theta. From px = distort(u; theta) at fixed px,
+// d u / d theta = -(d px/d u)^-1 d px/d theta, and with theta_true = theta + dtheta the residual's
+// Jacobian is H_theta = (d px/d u)^-1 d px/d theta: the pixel model whitened by (d px/d u)^-1, which
+// keeps the isotropic normalized noise sigma_px / f of the fixed-calibration case.
 #pragma once
 
 #include <Eigen/Core>
@@ -36,6 +43,9 @@ bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Ei
 // FEJ variant: residual at clone c, Jacobians at the clone's first estimate (q_w_b_fej, p_b_in_w_fej).
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
                 ObservationJacobian* out);
+
+// H_theta above at the undistorted observation uv (columns beyond camera.numParameters() are zero).
+Mat28 intrinsicJacobian(const CameraModel& camera, const Eigen::Vector2d& uv);
 
 // h(x) only (no Jacobians): used by numerical-differentiation tests and reprojection checks.
 bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv);

@@ -1,8 +1,9 @@
 // Filter state (paper eq. 76) and the layout of its error-state covariance (eq. 77).
 //
-// Error-state order:  [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | dt_d | clone_1 (dtheta dp) ... ]
-//                       0      3  6  9   12     15        18          21     15 (+6 if extrinsics,
-//                                                                              +1 if t_d estimated)
+// Error-state order:
+//   [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | dtheta_cam | dt_d | clone_1 (dtheta dp) ... ]
+//     0      3  6  9   12     15        18          21           21+n  15 (+6 if extrinsics, +n if
+//                                                                      intrinsics, +1 if t_d estimated)
 //  * IMU and clone rotation errors are world-frame (left) errors: R_true = (I + [dtheta x]) R_est
 //    (math/quaternion.h).
 //  * Extrinsic rotation error is a BODY-frame (left) error of R_b_c: R_b_c_true = (I + [dtheta_bc x])
@@ -14,7 +15,9 @@
 //    measurement does not depend on t_d directly: a clone is the body pose at t_cam + t_d, so at
 //    augmentation it inherits d(pose)/d(t_d) = (R_w_b omega_b, v) and its correlation with t_d
 //    (filter/augment.h); the update then moves t_d through that correlation.
-//  * When extrinsics (or t_d) are fixed, their columns do not exist and the following blocks move up.
+//  * dtheta_cam: additive error of the camera calibration theta = [fx fy cx cy d0..d3]
+//    (camera/camera_model.h), n = camera.numParameters() (4 without distortion, else 8).
+//  * When extrinsics (or intrinsics, or t_d) are fixed, their columns do not exist and the following blocks move up.
 #pragma once
 
 #include <cstdint>
@@ -22,6 +25,7 @@
 
 #include <Eigen/Core>
 
+#include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/imu/imu_types.h"
 
@@ -42,6 +46,8 @@ struct FilterState {
   ImuState imu;
   Extrinsics extrinsics;
   bool estimate_extrinsics = true;
+  CameraModel camera;          // the calibration the camera measurements are modelled with
+  bool estimate_intrinsics = false;
   double time_offset_s = 0.0;  // t_d: stays 0 when not estimated
   bool estimate_time_offset = false;
   std::vector<Clone> clones;   // oldest first
@@ -53,8 +59,9 @@ struct FilterState {
   Vec3 p_fej = Vec3::Zero();
 
   int extrinsicIndex() const { return kImuErrorDim; }            // valid only if estimate_extrinsics
-  // Also the first non-IMU column when extrinsics are fixed.
-  int timeOffsetIndex() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }  // if estimated
+  int intrinsicIndex() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }  // if estimated
+  int intrinsicDim() const { return estimate_intrinsics ? camera.numParameters() : 0; }
+  int timeOffsetIndex() const { return intrinsicIndex() + intrinsicDim(); }  // if estimated
   int cloneStart() const { return timeOffsetIndex() + (estimate_time_offset ? 1 : 0); }
   int cloneIndex(int k) const { return cloneStart() + 6 * k; }   // dtheta of clone k, dp at +3
   int dim() const { return cloneStart() + 6 * static_cast<int>(clones.size()); }
@@ -71,7 +78,8 @@ struct CameraPose {
 CameraPose cameraPose(const Clone& c, const Extrinsics& e);
 
 // Applies an error-state correction dx (size dim()) to the nominal state (Hamilton, world-frame
-// rotation error for IMU and clones, body-frame for the extrinsic rotation, additive t_d).
+// rotation error for IMU and clones, body-frame for the extrinsic rotation, additive intrinsics
+// and t_d).
 void injectErrorState(const Eigen::VectorXd& dx, FilterState* s);
 
 // Removes clone k: its rows and columns leave the covariance.

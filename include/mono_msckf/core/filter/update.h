@@ -14,20 +14,29 @@
 
 namespace mono_msckf {
 
-// Residual rows of one feature after the nullspace projection, over a compact set of 6-column
-// blocks of the error state (the extrinsics, if estimated, and the clones that saw the feature).
+// A run of error-state columns: [index, index + width).
+struct ColumnBlock {
+  int index = 0;
+  int width = 0;
+};
+
+// Residual rows of one feature after the nullspace projection, over a compact set of column
+// blocks of the error state (the extrinsics and the intrinsics, if estimated, and the clones that
+// saw the feature).
 struct ProjectedFeature {
-  std::vector<int> blocks;   // state index of each 6-column block
-  Eigen::MatrixXd H;         // rows x 6*blocks.size()
+  std::vector<ColumnBlock> blocks;
+  Eigen::MatrixXd H;         // rows x (sum of the block widths), blocks side by side
   Eigen::VectorXd r;
   double gamma = 0.0;        // Mahalanobis distance r' S^-1 r
 };
 
 // Builds the projected system of a feature at p_f_in_w seen in clones clone_idx (window indices)
-// at normalized coordinates uv. False if the point is behind a camera or too few rows remain.
+// at normalized coordinates uv. H_intrinsics (required when s.estimate_intrinsics) holds each
+// observation's Jacobian wrt the intrinsics (filter/measurement.h: intrinsicJacobian). False if the
+// point is behind a camera or too few rows remain.
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out);
+                           ProjectedFeature* out, const std::vector<Mat28>* H_intrinsics = nullptr);
 
 // Mahalanobis test: gamma = r' (H P H' + sigma2 I)^-1 r < multiplier * chi2_0.95(rows).
 // f->gamma is NaN when S is not positive definite (the feature then fails).

@@ -35,7 +35,8 @@ namespace mono_msckf {
 struct FeatureTrack {
   std::uint64_t id = 0;
   std::vector<std::uint64_t> clone_ids;      // oldest first
-  std::vector<Eigen::Vector2d> uv;           // normalized undistorted coordinates
+  std::vector<Eigen::Vector2d> uv;           // normalized undistorted coordinates (front-end calibration)
+  std::vector<Eigen::Vector2d> px;           // raw pixels: re-undistorted when the intrinsics move
   bool seen_in_newest = false;
 };
 
