@@ -287,7 +287,6 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   static thread_local std::vector<CameraPose> cams;
   static thread_local std::vector<Eigen::Vector2d> uv;
   static thread_local std::vector<int> idx;
-  static thread_local std::vector<Mat28> H_intr;
   features.selectCandidates(opt.min_track_length, opt.max_track_length, &cands);
   accepted.clear();
   const auto t_tri = Clock::now();
@@ -307,7 +306,6 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
       cams.clear();
       uv.clear();
       idx.clear();
-      H_intr.clear();
       for (std::size_t i = 0; i < n_use; ++i) {
         const int k = state.findClone(t->clone_ids[i]);
         if (k < 0) continue;
@@ -317,7 +315,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         idx.push_back(k);
         cams.push_back(clone_cams[k]);
         uv.push_back(z);
-        if (state.estimate_intrinsics) H_intr.push_back(intrinsicJacobian(state.camera, z));
+
       }
       if (static_cast<int>(idx.size()) >= opt.min_track_length) {
         ++out->candidates;
@@ -327,7 +325,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         tri_ms += msSince(t0);
         if (tr == TriangulationResult::kOk) {
           ok = true;  // triangulated: the track is consumed whether or not it passes the gate
-          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf, &H_intr);
+          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf);
           const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
           if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
             ++out->gate_tested;

@@ -402,6 +402,13 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
            1e3 * (config_.timeshift_cam_imu_s + (have_output_ ? last_output_.time_offset_s : 0.0)));
   stat.add("time offset estimate std ms", have_output_ ? 1e3 * last_output_.time_offset_std_s : 0.0);
   stat.add("time offset resets", have_output_ ? last_output_.time_offset_resets : 0);
+  if (config_.estimator.intrinsicsEstimated()) {
+    const Eigen::Matrix<double, 8, 1> k =
+        have_output_ ? last_output_.camera_parameters : config_.estimator.camera.parameters();
+    stat.add("intrinsics fx fy cx cy px", std::to_string(k[0]) + " " + std::to_string(k[1]) + " " +
+                                              std::to_string(k[2]) + " " + std::to_string(k[3]));
+    stat.add("intrinsics resets", have_output_ ? last_output_.intrinsics_resets : 0);
+  }
   stat.add("last warning", last_warning_);
 }
 

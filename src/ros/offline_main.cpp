@@ -299,6 +299,14 @@ class OfflineRun {
                   1e3 * (cfg_.timeshift_cam_imu_s + last_initialized_.time_offset_s), 1e3 * cfg_.timeshift_cam_imu_s,
                   1e3 * last_initialized_.time_offset_s, 1e3 * last_initialized_.time_offset_std_s,
                   last_initialized_.time_offset_resets);
+    if (cfg_.estimator.intrinsicsEstimated()) {
+      const Eigen::Matrix<double, 8, 1>& k = last_initialized_.camera_parameters;
+      const Eigen::Matrix<double, 8, 1>& sd = last_initialized_.camera_parameters_std;
+      std::printf("intrinsics: fx %.3f fy %.3f cx %.3f cy %.3f px (std %.3f %.3f %.3f %.3f), distortion [%.5f %.5f %.6f %.6f] "
+                  "(std %.5f %.5f %.6f %.6f), %d implausible resets\n",
+                  k[0], k[1], k[2], k[3], sd[0], sd[1], sd[2], sd[3], k[4], k[5], k[6], k[7], sd[4], sd[5], sd[6], sd[7],
+                  last_initialized_.intrinsics_resets);
+    }
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));

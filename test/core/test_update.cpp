@@ -61,16 +61,16 @@ Problem randomProblem(std::mt19937& rng, int clones, int n_features, bool intrin
     const int first = f % (clones - len + 1);
     std::vector<int> idx;
     std::vector<Eigen::Vector2d> uv;
-    std::vector<Mat28> H_intr;
+
     for (int k = first; k < first + len; ++k) {
       Eigen::Vector2d z;
       project(s.clones[k], s.extrinsics, p, &z);
       idx.push_back(k);
       uv.push_back(z + kSigma * Eigen::Vector2d(N(rng), N(rng)));
-      H_intr.push_back(intrinsicJacobian(s.camera, uv.back()));
+
     }
     ProjectedFeature pf;
-    if (buildProjectedFeature(s, idx, uv, p + 0.01 * Vec3(N(rng), N(rng), N(rng)), &pf, &H_intr))
+    if (buildProjectedFeature(s, idx, uv, p + 0.01 * Vec3(N(rng), N(rng), N(rng)), &pf))
       pr.features.push_back(pf);
   }
   return pr;

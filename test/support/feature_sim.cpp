@@ -35,8 +35,12 @@ bool projectLandmark(const Vec3& l, const Mat3& R_w_b, const Vec3& p_b, const Ex
   const Vec3 p_in_c = e.q_b_c.conjugate().rotate(R_w_b.transpose() * (l - p_b) - e.p_c_in_b);
   if (p_in_c.z() < 0.3) return false;
   *uv = p_in_c.head<2>() / p_in_c.z();
-  const double u = o.focal_px * uv->x() + 0.5 * o.width_px, v = o.focal_px * uv->y() + 0.5 * o.height_px;
   const double margin = 5.0;
+  if (o.camera_true.width() > 0) {
+    if (uv->norm() > 1.5) return false;  // beyond the lens' calibrated field (radtan folds back)
+    return o.camera_true.inImage(o.camera_true.distort(*uv), margin);
+  }
+  const double u = o.focal_px * uv->x() + 0.5 * o.width_px, v = o.focal_px * uv->y() + 0.5 * o.height_px;
   return u > margin && u < o.width_px - margin && v > margin && v < o.height_px - margin;
 }
 
@@ -120,13 +124,25 @@ SimData simulate(const FeatureSimOptions& o) {
     auto emit = [&](Track& tr, const Eigen::Vector2d& uv_true, bool is_new) {
       FeatureObservation ob;
       ob.id = tr.id;
-      ob.uv_norm = uv_true + Eigen::Vector2d(sigma_uv * N01(rng), sigma_uv * N01(rng));
-      if (!is_new && o.outlier_prob > 0.0 && U01(rng) < o.outlier_prob) {
-        const double a = 2.0 * M_PI * U01(rng);
-        ob.uv_norm += (o.outlier_px / o.focal_px) * Eigen::Vector2d(std::cos(a), std::sin(a));
+      Eigen::Vector2f px;
+      if (o.camera_true.width() > 0) {
+        Eigen::Vector2d p = o.camera_true.distort(uv_true) +
+                            o.pixel_noise_px * Eigen::Vector2d(N01(rng), N01(rng));
+        if (!is_new && o.outlier_prob > 0.0 && U01(rng) < o.outlier_prob) {
+          const double a = 2.0 * M_PI * U01(rng);
+          p += o.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
+        }
+        px = p.cast<float>();
+        if (!o.camera_nominal.undistort(px.cast<double>(), &ob.uv_norm)) return;
+      } else {
+        ob.uv_norm = uv_true + Eigen::Vector2d(sigma_uv * N01(rng), sigma_uv * N01(rng));
+        if (!is_new && o.outlier_prob > 0.0 && U01(rng) < o.outlier_prob) {
+          const double a = 2.0 * M_PI * U01(rng);
+          ob.uv_norm += (o.outlier_px / o.focal_px) * Eigen::Vector2d(std::cos(a), std::sin(a));
+        }
+        px = Eigen::Vector2f(static_cast<float>(o.focal_px * ob.uv_norm.x() + 0.5 * o.width_px),
+                             static_cast<float>(o.focal_px * ob.uv_norm.y() + 0.5 * o.height_px));
       }
-      const Eigen::Vector2f px(static_cast<float>(o.focal_px * ob.uv_norm.x() + 0.5 * o.width_px),
-                               static_cast<float>(o.focal_px * ob.uv_norm.y() + 0.5 * o.height_px));
       if (!is_new) max_disp = std::max(max_disp, static_cast<double>((px - tr.px).norm()));
       tr.px = px;
       ob.px = px;

@@ -8,6 +8,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_types.h"
@@ -43,6 +44,11 @@ struct FeatureSimOptions {
   double ba_init_std_m_s2 = 0.05;
   Vec3 gravity_in_w = Vec3(0.0, 0.0, -9.81);
   Extrinsics extrinsics = defaultExtrinsics();
+  // A lens (resolution > 0): pixels px = camera_true.distort(uv) + pixel noise, and uv_norm their
+  // undistortion under camera_nominal (what the filter is told), as the front-end does. Unset: an
+  // ideal pinhole of focal_px centred on the image, with the noise added in normalized coordinates.
+  CameraModel camera_true;
+  CameraModel camera_nominal;
   SinusoidTrajectoryParams trajectory;
   std::uint32_t seed = 1;
 

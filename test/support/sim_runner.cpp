@@ -14,6 +14,10 @@ EstimatorOptions defaultSimEstimatorOptions(const FeatureSimOptions& so) {
   eo.propagator.gravity_in_w = so.gravity_in_w;
   eo.extrinsics = so.extrinsics;
   eo.focal_length_px = so.focal_px;
+  if (so.camera_true.width() > 0) {
+    eo.camera = so.camera_nominal;
+    eo.focal_length_px = 0.5 * (so.camera_nominal.fx() + so.camera_nominal.fy());
+  }
   eo.pixel_noise_std_px = so.pixel_noise_px;
   eo.init_bg_std_rad_s = so.bg_init_std_rad_s;
   eo.init_ba_std_m_s2 = so.ba_init_std_m_s2;
@@ -93,6 +97,11 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
     res.final_time_offset_std_s = out.time_offset_std_s;
     res.time_offset_s.push_back(out.time_offset_s);
     res.time_offset_resets = out.time_offset_resets;
+    res.final_camera_parameters = out.camera_parameters;
+    res.final_camera_parameters_std = out.camera_parameters_std;
+    res.intrinsics_resets = out.intrinsics_resets;
+    res.final_extrinsics = out.extrinsics;
+    res.final_P_extrinsics = out.P_extrinsics;
     res.timings.push_back(out.timings);
     ++n;
   }

@@ -38,7 +38,16 @@ std::string header(const EstimatedCalibration& c, const char* frame_note) {
   std::ostringstream os;
   os << std::setprecision(4);
   os << "# Calibration estimated by mono_msckf" << (c.provenance.empty() ? "" : ": " + c.provenance) << "\n";
-  os << "# Intrinsics and distortion: as configured (not estimated online).\n";
+  if (c.intrinsics_estimated) {
+    const Eigen::Matrix<double, 8, 1>& sd = c.intrinsics_std;
+    os << "# Intrinsics estimated; 1-sigma: fx fy cx cy " << sd(0) << " " << sd(1) << " " << sd(2) << " " << sd(3)
+       << " px";
+    if (c.camera.distortion_model != DistortionModel::kNone)
+      os << ", distortion " << sd(4) << " " << sd(5) << " " << sd(6) << " " << sd(7);
+    os << ".\n";
+  } else {
+    os << "# Intrinsics and distortion: as configured (fixed, not estimated).\n";
+  }
   if (c.extrinsics_estimated) {
     const Eigen::Matrix<double, 6, 1> sd = c.extrinsics_cov.diagonal().cwiseMax(0.0).cwiseSqrt();
     os << "# Extrinsics estimated; 1-sigma: rotation (body frame) " << kRadToDeg * sd(0) << " " << kRadToDeg * sd(1)

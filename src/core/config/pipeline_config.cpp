@@ -415,6 +415,12 @@ EstimatedCalibration estimatedCalibration(const PipelineConfig& cfg, const Estim
   EstimatedCalibration c;
   c.camera = cfg.camera;
   c.camera.extrinsics = out.extrinsics;
+  c.intrinsics_estimated = cfg.estimator.intrinsicsEstimated();
+  if (c.intrinsics_estimated) {
+    c.camera.intrinsics = out.camera_parameters.head<4>();
+    if (c.camera.distortion_model != DistortionModel::kNone) c.camera.distortion = out.camera_parameters.tail<4>();
+    c.intrinsics_std = out.camera_parameters_std;
+  }
   c.extrinsics_estimated = cfg.estimator.estimate_extrinsics;
   c.extrinsics_cov = out.P_extrinsics;
   c.timeshift_cam_imu_s = cfg.timeshift_cam_imu_s + out.time_offset_s;
@@ -433,7 +439,14 @@ bool writeEstimatedCalibration(const std::string& dir, const PipelineConfig& cfg
   os << std::setprecision(3) << chain << ", " << asl << " (extrinsics moved "
      << angleBetween(c.camera.extrinsics.q_b_c, cfg.camera.extrinsics.q_b_c) * 180.0 / M_PI << " deg, "
      << 1e3 * (c.camera.extrinsics.p_c_in_b - cfg.camera.extrinsics.p_c_in_b).norm()
-     << " mm from the configured ones; timeshift_cam_imu " << 1e3 * c.timeshift_cam_imu_s << " ms)";
+     << " mm from the configured ones; ";
+  if (c.intrinsics_estimated) {
+    const Eigen::Vector4d& k0 = cfg.camera.intrinsics;
+    const Eigen::Vector4d& k = c.camera.intrinsics;
+    os << "intrinsics moved fx " << 100.0 * (k[0] / k0[0] - 1.0) << " %, fy " << 100.0 * (k[1] / k0[1] - 1.0)
+       << " %, principal point (" << k[2] - k0[2] << ", " << k[3] - k0[3] << ") px; ";
+  }
+  os << "timeshift_cam_imu " << 1e3 * c.timeshift_cam_imu_s << " ms)";
   if (summary) *summary = os.str();
   return true;
 }

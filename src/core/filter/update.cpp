@@ -13,12 +13,13 @@ namespace mono_msckf {
 
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out, const std::vector<Mat28>* H_intrinsics) {
+                           ProjectedFeature* out) {
   const int m = static_cast<int>(clone_idx.size());
   const int rows = 2 * m;
   if (rows <= 3) return false;
-  const bool intr = s.estimate_intrinsics && H_intrinsics != nullptr && H_intrinsics->size() == clone_idx.size();
-  if (s.estimate_intrinsics && !intr) return false;
+  const bool intr = s.estimate_intrinsics;
+  const bool whiten = s.camera.width() > 0;
+  const double inv_f = whiten ? 2.0 / (s.camera.fx() + s.camera.fy()) : 1.0;
   out->blocks.clear();
   int cols = 0;
   auto add_block = [&](int index, int width) {
@@ -41,9 +42,15 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
     if (!ok) return false;
     A.block<2, 6>(2 * i, c_clones + 6 * i) = J.H_clone;
     if (s.estimate_extrinsics) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
-    if (intr) A.block(2 * i, c_clones - nk, 2, nk) = (*H_intrinsics)[i].leftCols(nk);
     A.block<2, 3>(2 * i, cf) = J.H_feature;
     A.block<2, 1>(2 * i, cf + 3) = J.residual;
+    if (whiten) {
+      const Eigen::Vector2d predicted = uv[i] - J.residual;
+      Eigen::Matrix2d J_px_uv;
+      s.camera.distort(predicted, &J_px_uv);
+      if (intr) A.block(2 * i, c_clones - nk, 2, nk) = intrinsicJacobian(s.camera, predicted).leftCols(nk);
+      A.middleRows<2>(2 * i) = ((inv_f * J_px_uv) * A.middleRows<2>(2 * i)).eval();
+    }
   }
   // Left nullspace of H_f: Householder QR of H_f, Q' applied to everything; rows 3.. of Q' span
   // the left nullspace (Q' H_f = [R; 0]).

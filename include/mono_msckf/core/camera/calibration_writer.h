@@ -13,7 +13,10 @@
 namespace mono_msckf {
 
 struct EstimatedCalibration {
-  CameraCalibration camera;           // intrinsics and distortion as configured; extrinsics estimated
+  CameraCalibration camera;           // as the run ended with it (the configured values where fixed)
+  bool intrinsics_estimated = false;
+  // 1-sigma of [fx fy cx cy d0..d3] (camera/camera_model.h; the distortion entries unused without one).
+  Eigen::Matrix<double, 8, 1> intrinsics_std = Eigen::Matrix<double, 8, 1>::Zero();
   bool extrinsics_estimated = false;
   // Covariance of [dtheta_bc (body frame, rad), dp_c_in_b (m)] (filter/state.h).
   Eigen::Matrix<double, 6, 6> extrinsics_cov = Eigen::Matrix<double, 6, 6>::Zero();

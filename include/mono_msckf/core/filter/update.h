@@ -31,12 +31,17 @@ struct ProjectedFeature {
 };
 
 // Builds the projected system of a feature at p_f_in_w seen in clones clone_idx (window indices)
-// at normalized coordinates uv. H_intrinsics (required when s.estimate_intrinsics) holds each
-// observation's Jacobian wrt the intrinsics (filter/measurement.h: intrinsicJacobian). False if the
-// point is behind a camera or too few rows remain.
+// at normalized coordinates uv (undistorted under s.camera). False if the point is behind a camera
+// or too few rows remain.
+// With a lens (s.camera has a resolution), each observation's rows (residual and Jacobians) are
+// multiplied by W = (d px / d u) / f at the predicted projection: pixel noise sigma_px, which a
+// distorting lens maps to anisotropic and position-dependent normalized noise, becomes isotropic
+// sigma_px / f again (the pixel-space model, scaled by 1/f). H_theta (s.estimate_intrinsics) is
+// evaluated there too: at the measurement it would carry the measurement noise, correlated with the
+// residual, and bias the focal lengths (measured: +2 % in 20 s at 1 px noise).
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out, const std::vector<Mat28>* H_intrinsics = nullptr);
+                           ProjectedFeature* out);
 
 // Mahalanobis test: gamma = r' (H P H' + sigma2 I)^-1 r < multiplier * chi2_0.95(rows).
 // f->gamma is NaN when S is not positive definite (the feature then fails).
