@@ -178,6 +178,12 @@ class PipelineTest(unittest.TestCase):
         nominal = (-0.0216, -0.0647, 0.0098)
         self.assertLess(sum(abs(a - b) for a, b in zip(p_c_in_b, nominal)), 0.05)
         self.assertLess(abs(cam["timeshift_cam_imu"]), 0.005)
+        # Intrinsics are estimated online: written back, and still near EuRoC cam0's after a short run.
+        fx, fy, cx, cy = cam["intrinsics"]
+        log("written intrinsics fx %.2f fy %.2f cx %.2f cy %.2f px" % (fx, fy, cx, cy))
+        self.assertLess(abs(fx / 458.654 - 1.0), 0.02)
+        self.assertLess(abs(fy / 457.296 - 1.0), 0.02)
+        self.assertLess(abs(cx - 367.215) + abs(cy - 248.375), 10.0)
 
     def test_pipeline(self):
         t_first = self.first_image_time()

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Online calibration benchmark (issue 13): the four shared EuRoC motions x 3 seeds, 3 s still + 40 s,
+# rendered twice by scripts/simulate (exact calibration, and --calib-error: focal lengths +0.5 % /
+# -0.375 %, principal point (1.2, -0.8) px, camera 0.3 deg / 5 mm off), each run through
+# scripts/offline with the intrinsics estimated and fixed. Prints one row per run (ATE, the
+# intrinsics error against the truth in simulation.json, the back-end median) and the means.
+#   scripts/calibration_benchmark.sh RENDER_DIR OUT_DIR [CONFIG]
+# MOTIONS and SEEDS (environment) narrow the set. Renders already in RENDER_DIR (<motion>_s<seed>_exact, <motion>_s<seed>_calib) are reused.
+set -uo pipefail
+ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
+R=${1:?render dir}; OUT=${2:?out dir}; CFG=${3:-$ROOT/config/euroc.yaml}
+PY="${MONO_MSCKF_VENV:-$ROOT/.venv}/bin/python"
+export PATH=/usr/bin:$PATH PYTHONPATH="$ROOT/scripts${PYTHONPATH:+:$PYTHONPATH}"
+mkdir -p "$R" "$OUT"
+sed 's/^  estimate_intrinsics: true/  estimate_intrinsics: false/' "$CFG" > "$OUT/intrinsics_fixed.yaml"
+rows="$OUT/results.tsv"
+printf 'folder\tintrinsics\tate_m\tfx_err_pct\tfy_err_pct\tcx_err_px\tcy_err_px\tbackend_median_ms\n' > "$rows"
+for m in ${MOTIONS:-V1_02_medium V1_03_difficult MH_04_difficult V2_01_easy}; do for s in ${SEEDS:-1 2 3}; do for kind in exact calib; do
+  d="$R/${m}_s${s}_$kind"
+  extra=(); [ "$kind" = calib ] && extra=(--calib-error)
+  [ -f "$d/simulation.json" ] || "$ROOT/scripts/simulate" --trajectory "$ROOT/../shared/data/euroc_groundtruth/$m.csv" \
+      --duration 40 --still 3 --seed "$s" "${extra[@]}" --no-bag --no-progress --out "$d" > "$d.simulate.log" 2>&1 \
+      || { echo "render failed: $d (see $d.simulate.log)" >&2; continue; }
+  for intr in estimated fixed; do
+    cfg="$CFG"; [ "$intr" = fixed ] && cfg="$OUT/intrinsics_fixed.yaml"
+    o="$OUT/${m}_s${s}_${kind}_$intr"; mkdir -p "$o"
+    "$ROOT/scripts/offline" --input "$d" --out "$o" --config "$cfg" --quiet > "$o/offline.log" 2>&1
+    ate=$("$PY" -m mono_msckf_tools.evaluate --est "$o/trajectory.tum" --gt "$d/mav0/state_groundtruth_estimate0/data.csv" 2>&1 \
+          | sed -n 's/^ATE_RMSE_M=//p' | tail -1)
+    errs=$("$PY" - "$d/simulation.json" "$o/offline.log" <<'EOF'
+import json, re, sys
+sim = json.load(open(sys.argv[1]))
+cal = sim.get("camera_calibration_error")
+true = cal["true"]["intrinsics"] if cal else None
+log = open(sys.argv[2]).read()
+m = re.search(r"^intrinsics: fx ([-\d.]+) fy ([-\d.]+) cx ([-\d.]+) cy ([-\d.]+)", log, re.M)
+be = re.search(r"backend ms/frame: median ([\d.]+)", log)
+if true is None:  # exact render: the truth is its own sensor.yaml
+    s = re.search(r"intrinsics: \[([^\]]+)\]", open(sys.argv[1].replace("simulation.json", "mav0/cam0/sensor.yaml")).read())
+    true = [float(v) for v in s.group(1).split(",")]
+if m:
+    est = [float(v) for v in m.groups()]
+    out = [100 * (est[0] / true[0] - 1), 100 * (est[1] / true[1] - 1), est[2] - true[2], est[3] - true[3]]
+    print("\t".join("%.4f" % v for v in out), end="")
+else:
+    print("\t".join(["-"] * 4), end="")
+print("\t" + (be.group(1) if be else "-"))
+EOF
+)
+    printf '%s\t%s\t%s\t%s\n' "${m}_s${s}_$kind" "$intr" "${ate:-nan}" "$errs" | tee -a "$rows"
+  done
+done; done; done
+"$PY" - "$rows" <<'EOF'
+import collections, sys
+rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1])][1:]
+acc = collections.defaultdict(list)
+for r in rows:
+    motion = r[0].rsplit("_s", 1)[0]
+    kind = r[0].rsplit("_", 1)[1]
+    acc[(motion, kind, r[1])].append(float(r[2]))
+print("\nmean ATE [m] over the seeds (calibration error / exact):")
+for motion in sorted({k[0] for k in acc}):
+    e = {k[1:]: sum(v) / len(v) for k, v in acc.items() if k[0] == motion}
+    print("  %-16s exact: estimated %.4f fixed %.4f | error: estimated %.4f (%.2fx) fixed %.4f (%.2fx)" % (
+        motion, e[("exact", "estimated")], e[("exact", "fixed")], e[("calib", "estimated")],
+        e[("calib", "estimated")] / e[("exact", "estimated")], e[("calib", "fixed")],
+        e[("calib", "fixed")] / e[("exact", "estimated")]))
+EOF
