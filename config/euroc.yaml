@@ -110,7 +110,7 @@ estimator:
   # Measurement model
   pixel_noise_std_px: 1.0            # std of one image coordinate [px]
   chi2_multiplier: 1.0               # feature gate: r' S^-1 r < multiplier * chi2_0.95(dof) [unitless]
-  use_fej: false                     # first-estimate Jacobians for propagation and clones (keeps yaw unobservable; README) [bool]
+  use_fej: true                      # first-estimate Jacobians for propagation and clones (keeps yaw unobservable; README) [bool]
   # Sliding window and track management (paper 6.3)
   max_clones: 20                     # window size: camera clones kept [count]
   max_track_length: 20               # a track this long is used while still tracked [frames]

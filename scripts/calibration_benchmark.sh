@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Online calibration benchmark (issue 13): the four shared EuRoC motions x 3 seeds, 3 s still + 40 s,
+# Online calibration benchmark (issue 13): the four shared EuRoC motions x 3 seeds, 3 s still + 60 s,
 # rendered twice by scripts/simulate (exact calibration, and --calib-error: focal lengths +0.5 % /
 # -0.375 %, principal point (1.2, -0.8) px, camera 0.3 deg / 5 mm off), each run through
 # scripts/offline with the intrinsics estimated and fixed. Prints one row per run (ATE, the
 # intrinsics error against the truth in simulation.json, the back-end median) and the means.
 #   scripts/calibration_benchmark.sh RENDER_DIR OUT_DIR [CONFIG]
-# MOTIONS and SEEDS (environment) narrow the set. Renders already in RENDER_DIR (<motion>_s<seed>_exact, <motion>_s<seed>_calib) are reused.
+# MOTIONS and SEEDS (environment) narrow the set, DURATION (s, default 60) sets the flight length. Renders already in RENDER_DIR (<motion>_s<seed>_exact, <motion>_s<seed>_calib) are reused.
 set -uo pipefail
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
 R=${1:?render dir}; OUT=${2:?out dir}; CFG=${3:-$ROOT/config/euroc.yaml}
@@ -19,7 +19,7 @@ for m in ${MOTIONS:-V1_02_medium V1_03_difficult MH_04_difficult V2_01_easy}; do
   d="$R/${m}_s${s}_$kind"
   extra=(); [ "$kind" = calib ] && extra=(--calib-error)
   [ -f "$d/simulation.json" ] || "$ROOT/scripts/simulate" --trajectory "$ROOT/../shared/data/euroc_groundtruth/$m.csv" \
-      --duration 40 --still 3 --seed "$s" "${extra[@]}" --no-bag --no-progress --out "$d" > "$d.simulate.log" 2>&1 \
+      --duration "${DURATION:-60}" --still 3 --seed "$s" "${extra[@]}" --no-bag --no-progress --out "$d" > "$d.simulate.log" 2>&1 \
       || { echo "render failed: $d (see $d.simulate.log)" >&2; continue; }
   for intr in estimated fixed; do
     cfg="$CFG"; [ "$intr" = fixed ] && cfg="$OUT/intrinsics_fixed.yaml"

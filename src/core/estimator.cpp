@@ -197,6 +197,7 @@ struct Estimator::Impl {
   double last_wait_log_t = -1e300;
   int time_offset_resets = 0;
   int intrinsics_resets = 0;
+  double last_intrinsics_warn_t = -1e300;
   int zupt_refused_in_row = 0;  // still frames whose zero-velocity update the gate refused, in a row
   std::deque<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
@@ -495,11 +496,16 @@ bool Estimator::Impl::keepIntrinsicsPlausible(std::string* warning) {
   if (!state.estimate_intrinsics) return true;
   const std::string why = implausibleIntrinsics();
   if (why.empty()) return true;
-  setWarning(warning, "camera intrinsics estimate implausible (" + why +
-                          "): reset to the configured calibration, its prior restored");
   state.camera = opt.camera;
   restorePrior(state.intrinsicIndex(), intrinsicsPrior());
   ++intrinsics_resets;
+  // Once per waiting_log_period_s: a calibration far off can trip this on every frame.
+  if (state.imu.t_s - last_intrinsics_warn_t >= opt.waiting_log_period_s) {
+    last_intrinsics_warn_t = state.imu.t_s;
+    setWarning(warning, "camera intrinsics estimate implausible (" + why +
+                            "): reset to the configured calibration, its prior restored (" +
+                            std::to_string(intrinsics_resets) + " resets so far)");
+  }
   return false;
 }
 

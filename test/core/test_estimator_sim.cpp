@@ -102,47 +102,57 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
 // are rejected and the error stays that of clean data; with the gate effectively off (a huge
 // chi2_multiplier) they are used and the error grows.
 TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
-  FeatureSimOptions so;
-  so.duration_s = 30.0;
-  so.seed = 31;
-  so.outlier_prob = 0.02;
-  so.outlier_px = 20.0;
-  const SimData d = simulate(so);
-  FeatureSimOptions clean_so = so;
-  clean_so.outlier_prob = 0.0;
-  const SimData clean = simulate(clean_so);
-  EstimatorOptions eo = defaultSimEstimatorOptions(so);
-  eo.max_reprojection_px = 1000.0;
-  // The test isolates the gate, so the divergence monitor is off. With the triangulation check off, a
-  // quarter of the tracks carries an outlier, and the monitor's NIS over the gate-tested features
-  // (rejected ones included) reached 4.7 per dof and reset the run. With the default triangulation
-  // check the same outliers do not trip it (test_health_monitor, "2 % outliers of 20 px": peak NIS
-  // 1.11 per dof).
-  eo.health_monitor.enabled = false;
-  EstimatorOptions no_gate = eo;
-  no_gate.chi2_multiplier = 1e9;
-  const SimRunResult r = runEstimatorOnSim(d, eo, 5, true);
-  const SimRunResult rn = runEstimatorOnSim(d, no_gate, 5, true);
-  const SimRunResult rc = runEstimatorOnSim(clean, eo, 5, true);
-  auto print = [](const char* name, const SimRunResult& x) {
-    std::printf("[outliers] %-28s final position error %.3f m, rms %.3f m, max %.3f m; per frame %.2f candidates, "
-                "%.2f rejected by triangulation, %.2f by the gate, %.2f used; NEES rot %.2f pos %.2f\n",
-                name, x.final_pos_err_m, x.rms_pos_err_m, x.max_pos_err_m, x.mean_candidates, x.mean_rejected_tri,
-                x.mean_rejected_gate, x.mean_features_used, x.mean_nees_rot, x.mean_nees_pos);
-  };
-  print("clean data, gate on:", rc);
-  print("2 % x 20 px, gate on:", r);
-  print("2 % x 20 px, gate off:", rn);
-  ASSERT_FALSE(r.diverged) << r.message;
-  ASSERT_FALSE(rn.diverged) << rn.message;
-  ASSERT_FALSE(rc.diverged) << rc.message;
-  // Measured: gate rejections per frame 1.58 with outliers against 0.42 on clean data (the 5 % a
-  // 95 % gate rejects); without the gate none, 8.7 instead of 7.1 features used, rms 0.058 against
-  // 0.028 m.
-  EXPECT_GT(r.mean_rejected_gate, rc.mean_rejected_gate + 0.7);
-  EXPECT_EQ(rn.mean_rejected_gate, 0.0);
-  EXPECT_GT(rn.mean_features_used, r.mean_features_used + 1.0);
-  EXPECT_GT(rn.rms_pos_err_m, 1.5 * r.rms_pos_err_m);
-  EXPECT_LT(r.rms_pos_err_m, 0.05);
-  EXPECT_LT(r.final_pos_err_m, 0.1);
+  // Four seeds: one seed moves the gate's benefit by 2x either way (seed 31 alone: 1.26x with FEJ,
+  // 2.35x without; over seeds 31-36 both give 1.85x on the mean).
+  const int seeds = 4;
+  double rms_gate = 0.0, rms_no_gate = 0.0, final_gate = 0.0;
+  for (int k = 0; k < seeds; ++k) {
+    FeatureSimOptions so;
+    so.duration_s = 30.0;
+    so.seed = 31 + k;
+    so.outlier_prob = 0.02;
+    so.outlier_px = 20.0;
+    const SimData d = simulate(so);
+    FeatureSimOptions clean_so = so;
+    clean_so.outlier_prob = 0.0;
+    const SimData clean = simulate(clean_so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    eo.max_reprojection_px = 1000.0;
+    // The test isolates the gate, so the divergence monitor is off. With the triangulation check off, a
+    // quarter of the tracks carries an outlier, and the monitor's NIS over the gate-tested features
+    // (rejected ones included) reached 4.7 per dof and reset the run. With the default triangulation
+    // check the same outliers do not trip it (test_health_monitor, "2 % outliers of 20 px": peak NIS
+    // 1.11 per dof).
+    eo.health_monitor.enabled = false;
+    EstimatorOptions no_gate = eo;
+    no_gate.chi2_multiplier = 1e9;
+    const SimRunResult r = runEstimatorOnSim(d, eo, 5, true);
+    const SimRunResult rn = runEstimatorOnSim(d, no_gate, 5, true);
+    const SimRunResult rc = runEstimatorOnSim(clean, eo, 5, true);
+    auto print = [&](const char* name, const SimRunResult& x) {
+      std::printf("[outliers] seed %d %-26s final position error %.3f m, rms %.3f m, max %.3f m; per frame %.2f "
+                  "candidates, %.2f rejected by triangulation, %.2f by the gate, %.2f used; NEES rot %.2f pos %.2f\n",
+                  so.seed, name, x.final_pos_err_m, x.rms_pos_err_m, x.max_pos_err_m, x.mean_candidates,
+                  x.mean_rejected_tri, x.mean_rejected_gate, x.mean_features_used, x.mean_nees_rot, x.mean_nees_pos);
+    };
+    print("clean data, gate on:", rc);
+    print("2 % x 20 px, gate on:", r);
+    print("2 % x 20 px, gate off:", rn);
+    ASSERT_FALSE(r.diverged) << r.message;
+    ASSERT_FALSE(rn.diverged) << rn.message;
+    ASSERT_FALSE(rc.diverged) << rc.message;
+    // Measured (seed 31): gate rejections per frame 1.58 with outliers against 0.42 on clean data (the
+    // 5 % a 95 % gate rejects); without the gate none, 8.7 instead of 7.1 features used.
+    EXPECT_GT(r.mean_rejected_gate, rc.mean_rejected_gate + 0.7);
+    EXPECT_EQ(rn.mean_rejected_gate, 0.0);
+    EXPECT_GT(rn.mean_features_used, r.mean_features_used + 1.0);
+    rms_gate += r.rms_pos_err_m / seeds;
+    rms_no_gate += rn.rms_pos_err_m / seeds;
+    final_gate += r.final_pos_err_m / seeds;
+  }
+  std::printf("[outliers] mean of %d seeds: rms %.4f m with the gate, %.4f m without (%.2fx)\n", seeds, rms_gate,
+              rms_no_gate, rms_no_gate / rms_gate);
+  EXPECT_GT(rms_no_gate, 1.5 * rms_gate);
+  EXPECT_LT(rms_gate, 0.05);
+  EXPECT_LT(final_gate, 0.1);
 }

@@ -76,7 +76,8 @@ TEST(FilterWindow, BoundedTrackCount) {
 // where keyframe-style removal could help. Prints RMS position error and NEES for both.
 TEST(FilterWindow, CloneRemovalPolicyMeasurement) {
   double rms[2][2] = {{0, 0}, {0, 0}}, nees[2][2] = {{0, 0}, {0, 0}};
-  const int seeds = 3;
+  // Six seeds: slow motion spreads widely (0.06-1.3 m RMS per seed), three left the order to chance.
+  const int seeds = 6;
   for (int slow = 0; slow < 2; ++slow) {
     for (int s = 0; s < seeds; ++s) {
       FeatureSimOptions so;
@@ -99,10 +100,10 @@ TEST(FilterWindow, CloneRemovalPolicyMeasurement) {
     }
   }
   for (int slow = 0; slow < 2; ++slow)
-    std::printf("[pruning] %s motion, 3 seeds x 20 s: oldest rms pos err %.3f m (pos NEES %.2f) | keyframe %.3f m "
+    std::printf("[pruning] %s motion, 6 seeds x 20 s: oldest rms pos err %.3f m (pos NEES %.2f) | keyframe %.3f m "
                 "(pos NEES %.2f)\n", slow ? "slow" : "normal", rms[slow][0], nees[slow][0], rms[slow][1], nees[slow][1]);
   // The default (kKeyframe, chosen from this measurement) must not be worse than kOldest on
-  // either profile (measured: equal at normal speed, 35 % lower error in slow motion).
+  // either profile (measured with FEJ: 0.045 vs 0.043 m at normal speed, 0.50 vs 0.67 m in slow motion).
   EXPECT_EQ(EstimatorOptions().pruning, PruningPolicy::kKeyframe);
   EXPECT_LT(rms[0][1], 1.2 * rms[0][0] + 0.005);
   EXPECT_LT(rms[1][1], 1.0 * rms[1][0]);

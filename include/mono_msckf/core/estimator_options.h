@@ -64,9 +64,8 @@ struct EstimatorOptions {
   double focal_length_px = 460.0;               // converts pixel figures to normalized coordinates
   double pixel_noise_std_px = 1.0;              // std of one image coordinate
   double chi2_multiplier = 1.0;                 // gate: r' S^-1 r < multiplier * chi2_0.95(dof)
-  bool use_fej = false;                         // first-estimate Jacobians (propagation + clones): keeps yaw
-                                                //   unobservable (test_estimator_nees); off by default until
-                                                //   two single-seed test measurements are redone (README)
+  bool use_fej = true;                          // first-estimate Jacobians (propagation + clones): keeps yaw
+                                                //   unobservable (test_estimator_nees; README)
 
   // --- Sliding window and track management (paper 6.3) -----------------------------------------
   int max_clones = 20;                          // window size N (clones)

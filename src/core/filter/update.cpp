@@ -48,8 +48,9 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
       const Eigen::Vector2d predicted = uv[i] - J.residual;
       Eigen::Matrix2d J_px_uv;
       s.camera.distort(predicted, &J_px_uv);
-      if (intr) A.block(2 * i, c_clones - nk, 2, nk) = intrinsicJacobian(s.camera, predicted).leftCols(nk);
       A.middleRows<2>(2 * i) = ((inv_f * J_px_uv) * A.middleRows<2>(2 * i)).eval();
+      // Whitened, H_theta = (d px/d u)^-1 d px/d theta (intrinsicJacobian) becomes (d px/d theta) / f.
+      if (intr) A.block(2 * i, c_clones - nk, 2, nk) = inv_f * s.camera.parameterJacobian(predicted).leftCols(nk);
     }
   }
   // Left nullspace of H_f: Householder QR of H_f, Q' applied to everything; rows 3.. of Q' span

@@ -15,9 +15,9 @@
 // otherwise. Observations in a removed clone are dropped from their tracks. With
 // max_track_length <= max_clones, kOldest never drops an unused observation: any track still alive
 // in the oldest clone has already been used at its max length. test_filter_window measures both
-// policies on the feature-level simulation (3 seeds x 20 s): at normal speed both give ~0.03 m RMS;
-// in slow motion (5x slower, ~1 cm per frame) kOldest gives 0.51 m and kKeyframe 0.33 m (the
-// window keeps longer baselines when hovering), so kKeyframe is the default.
+// policies on the feature-level simulation (6 seeds x 20 s, FEJ on): at normal speed both give
+// ~0.04 m RMS; in slow motion (5x slower, ~1 cm per frame) kOldest gives 0.67 m and kKeyframe 0.50 m
+// (FEJ off: 0.57 / 0.41; the window keeps longer baselines when hovering), so kKeyframe is the default.
 #pragma once
 
 #include <cstdint>
