@@ -7,7 +7,7 @@
 # --- Camera calibration (EuRoC mav0/cam0/sensor.yaml) ----------------------------------------------
 camera:
   camera_model: pinhole                 # optional; only pinhole projection is supported
-  distortion_model: radtan              # radtan (= radial-tangential) | equidistant | none
+  distortion_model: radtan              # radtan (= radial-tangential, plumb_bob) | equidistant (= fisheye) | none
   intrinsics: [458.654, 457.296, 367.215, 248.375]   # [fu, fv, cu, cv] px
   distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]  # radtan [k1 k2 p1 p2]; equidistant [k1 k2 k3 k4]
   resolution: [752, 480]                # [width, height] px; images of another size are dropped

@@ -7,6 +7,7 @@
 #include <regex>
 #include <sstream>
 
+#include "mono_msckf/core/camera/calibration.h"
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/config/yaml_param_source.h"
 #include "support/shared_data.h"
@@ -194,6 +195,20 @@ TEST(PipelineConfig, TCamImuInTheConfigIsInvertedCorrectly) {
   // Both keys at once is ambiguous: refused by name.
   const std::string both = replaced(readFile(kConfig), "  kalibr_camchain:", "  T_cam_imu: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n  kalibr_camchain:");
   EXPECT_NE(errorsOf(both).find("'camera/T_cam_imu' given together with camera/T_BS"), std::string::npos) << errorsOf(both);
+}
+
+// One table of distortion-model names (camera/calibration.h): the config accepts every name the
+// calibration-file readers accept, with the same meaning.
+TEST(PipelineConfig, DistortionModelNamesAreTheCalibrationReadersOnes) {
+  const std::string text = readFile(kConfig);
+  ASSERT_NE(text.find("distortion_model: radtan"), std::string::npos);
+  for (const auto& n : distortionModelNames()) {
+    PipelineConfig cfg;
+    const std::string err = errorsOf(replaced(text, "distortion_model: radtan", "distortion_model: " + n.first), &cfg);
+    if (n.second == DistortionModel::kNone) continue;  // none with 4 coefficients: a separate check
+    EXPECT_EQ(err, "") << n.first;
+    EXPECT_EQ(cfg.camera.distortion_model, n.second) << n.first;
+  }
 }
 
 TEST(PipelineConfig, EveryMissingRequiredKeyIsNamed) {

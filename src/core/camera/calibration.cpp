@@ -33,17 +33,10 @@ bool readString(const YamlNode& map, const std::string& key, std::string* out, c
   return true;
 }
 
-bool parseDistortionModel(const std::string& name, DistortionModel* model) {
-  if (name == "radial-tangential" || name == "radtan" || name == "plumb_bob") {
-    *model = DistortionModel::kRadTan;
-  } else if (name == "equidistant" || name == "fisheye") {
-    *model = DistortionModel::kEquidistant;
-  } else if (name == "none") {
-    *model = DistortionModel::kNone;
-  } else {
-    return false;
-  }
-  return true;
+std::string knownDistortionModels() {
+  std::string names;
+  for (const auto& n : distortionModelNames()) names += (names.empty() ? "" : ", ") + n.first;
+  return names;
 }
 
 // Fields common to both camera formats.
@@ -59,7 +52,7 @@ bool readCameraBody(const YamlNode& cam, const std::string& where, const std::st
   std::string dist_name;
   if (!readString(cam, "distortion_model", &dist_name, where, error)) return false;
   if (!parseDistortionModel(dist_name, &c->distortion_model))
-    return fail(error, where + ": distortion_model '" + dist_name + "' not supported (radtan, equidistant, none)");
+    return fail(error, where + ": distortion_model '" + dist_name + "' not supported (" + knownDistortionModels() + ")");
   c->distortion.setZero();
   if (c->distortion_model != DistortionModel::kNone || cam.find(distortion_key)) {
     if (!readVector(cam, distortion_key, 0, &v, where, error)) return false;
@@ -77,6 +70,36 @@ bool readCameraBody(const YamlNode& cam, const std::string& where, const std::st
 }
 
 }  // namespace
+
+const std::vector<std::pair<std::string, DistortionModel>>& distortionModelNames() {
+  static const std::vector<std::pair<std::string, DistortionModel>> names = {
+      {"radtan", DistortionModel::kRadTan},          {"radial-tangential", DistortionModel::kRadTan},
+      {"plumb_bob", DistortionModel::kRadTan},       {"equidistant", DistortionModel::kEquidistant},
+      {"fisheye", DistortionModel::kEquidistant},    {"none", DistortionModel::kNone}};
+  return names;
+}
+
+bool parseDistortionModel(const std::string& name, DistortionModel* model) {
+  for (const auto& n : distortionModelNames()) {
+    if (n.first == name) {
+      *model = n.second;
+      return true;
+    }
+  }
+  return false;
+}
+
+Extrinsics extrinsicsFromTBS(const Mat3& R_b_c, const Vec3& p_c_in_b) {
+  Extrinsics e;
+  e.q_b_c = Quaternion::fromRotationMatrix(R_b_c).canonical();
+  e.p_c_in_b = p_c_in_b;
+  return e;
+}
+
+Extrinsics extrinsicsFromTCamImu(const Mat3& R_c_b, const Vec3& p_b_in_c) {
+  const Mat3 R_b_c = R_c_b.transpose();
+  return extrinsicsFromTBS(R_b_c, -R_b_c * p_b_in_c);
+}
 
 bool transformFromRowMajor(const std::vector<double>& T, Mat3* R, Vec3* t, std::string* error) {
   if (T.size() != 16) return fail(error, "transform needs 16 numbers, has " + std::to_string(T.size()));
@@ -136,8 +159,7 @@ bool loadEurocCameraYaml(const std::string& path, CameraCalibration* out, std::s
   Vec3 p_c_in_b;
   std::string terr;
   if (!transformFromRowMajor(data, &R_b_c, &p_c_in_b, &terr)) return fail(error, where + ": T_BS: " + terr);
-  c.extrinsics.q_b_c = Quaternion::fromRotationMatrix(R_b_c).canonical();
-  c.extrinsics.p_c_in_b = p_c_in_b;
+  c.extrinsics = extrinsicsFromTBS(R_b_c, p_c_in_b);
   c.rate_hz = 0.0;
   if (const YamlNode* rate = root.find("rate_hz")) {
     if (!rate->asDouble(&c.rate_hz)) return fail(error, where + ": rate_hz is not a number");
@@ -163,10 +185,7 @@ bool loadKalibrCamchain(const std::string& path, const std::string& camera_name,
   Vec3 p_b_in_c;
   std::string terr;
   if (!transformFromRowMajor(data, &R_c_b, &p_b_in_c, &terr)) return fail(error, where + ": T_cam_imu: " + terr);
-  // T_cam_imu maps IMU -> camera; invert for camera -> body.
-  const Mat3 R_b_c = R_c_b.transpose();
-  c.extrinsics.q_b_c = Quaternion::fromRotationMatrix(R_b_c).canonical();
-  c.extrinsics.p_c_in_b = -R_b_c * p_b_in_c;
+  c.extrinsics = extrinsicsFromTCamImu(R_c_b, p_b_in_c);
   c.rate_hz = 0.0;
   const std::string v = c.validate();
   if (!v.empty()) return fail(error, where + ": " + v);

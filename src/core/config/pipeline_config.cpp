@@ -80,12 +80,7 @@ void readCamera(ParamReader* r, const std::string& base_dir, PipelineConfig* cfg
   }
   CameraCalibration c = cfg->camera;
   r->optional("camera/camera_model", &c.camera_model);
-  readEnum<DistortionModel>(r, "camera/distortion_model",
-                            {{"radtan", DistortionModel::kRadTan},
-                             {"radial-tangential", DistortionModel::kRadTan},
-                             {"equidistant", DistortionModel::kEquidistant},
-                             {"none", DistortionModel::kNone}},
-                            &c.distortion_model);
+  readEnum<DistortionModel>(r, "camera/distortion_model", distortionModelNames(), &c.distortion_model);
   std::vector<double> v;
   if (r->requiredList("camera/intrinsics", 4, &v)) c.intrinsics = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
   if (r->requiredList("camera/distortion_coefficients", 4, &v))
@@ -115,12 +110,8 @@ void readCamera(ParamReader* r, const std::string& base_dir, PipelineConfig* cfg
       std::string error;
       if (!transformFromRowMajor(v, &R, &t, &error)) {
         r->fail(key, error);
-      } else if (has_tbs) {
-        c.extrinsics.q_b_c = Quaternion::fromRotationMatrix(R);
-        c.extrinsics.p_c_in_b = t;
       } else {
-        c.extrinsics.q_b_c = Quaternion::fromRotationMatrix(R.transpose());
-        c.extrinsics.p_c_in_b = -R.transpose() * t;
+        c.extrinsics = has_tbs ? extrinsicsFromTBS(R, t) : extrinsicsFromTCamImu(R, t);
       }
     }
   }

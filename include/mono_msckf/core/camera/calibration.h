@@ -8,6 +8,8 @@
 
 #include <ostream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -37,6 +39,16 @@ struct CameraCalibration {
 // Homogeneous 4x4 transform (row-major 16 numbers) -> rotation and translation, checking that the
 // rotation is orthonormal (to 1e-3, then re-orthonormalized) and the last row is [0 0 0 1].
 bool transformFromRowMajor(const std::vector<double>& T16, Mat3* R, Vec3* t, std::string* error);
+
+// The one table of distortion-model names every reader accepts (EuRoC, Kalibr, ROS camera_info /
+// OpenCV), and the lookup in it.
+const std::vector<std::pair<std::string, DistortionModel>>& distortionModelNames();
+bool parseDistortionModel(const std::string& name, DistortionModel* model);
+
+// The two directions of the camera-IMU transform, each in one place: EuRoC's T_BS (camera -> body)
+// as it is, Kalibr's T_cam_imu (body -> camera) inverted.
+Extrinsics extrinsicsFromTBS(const Mat3& R_b_c, const Vec3& p_c_in_b);
+Extrinsics extrinsicsFromTCamImu(const Mat3& R_c_b, const Vec3& p_b_in_c);
 
 // EuRoC ASL camera sensor.yaml (cam0/sensor.yaml): T_BS {rows, cols, data}, rate_hz, resolution,
 // camera_model, intrinsics, distortion_model (radial-tangential | equidistant), distortion_coefficients.
