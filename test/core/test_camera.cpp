@@ -6,6 +6,7 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "support/camera_fixtures.h"
 #include "support/frontend_test_data.h"
 #include "mono_msckf/core/camera/camera_model.h"
 #include "support/shared_data.h"
@@ -16,11 +17,7 @@ namespace {
 
 CameraModel eurocCamera() { return test::eurocCalibration().cameraModel(); }
 
-// A fisheye lens on the EuRoC sensor size (coefficients of a typical wide-angle Kalibr calibration).
-CameraModel fisheyeCamera() {
-  return CameraModel(DistortionModel::kEquidistant, Eigen::Vector4d(350.0, 351.0, 376.0, 240.5),
-                     Eigen::Vector4d(-0.0073, 0.0442, -0.0406, 0.0071), 752, 480);
-}
+CameraModel fisheyeCamera() { return test::wideFisheyeModel(); }
 
 double roundTripMaxError(const CameraModel& cam, int step, int* failures) {
   double max_err = 0.0;
@@ -174,14 +171,10 @@ TEST(CameraModel, ParameterJacobianMatchesNumeric) {
         ASSERT_TRUE(cam.undistort(Eigen::Vector2d(u, v), &uv));
         const Mat28 J = cam.parameterJacobian(uv);
         for (int j = 0; j < cam.numParameters(); ++j) {
-          const double h = j < 4 ? 1e-4 : 1e-7;
-          CameraModel a = cam, b = cam;
-          CameraParameters ta = cam.parameters(), tb = cam.parameters();
-          ta[j] += h;
-          tb[j] -= h;
-          a.setParameters(ta);
-          b.setParameters(tb);
-          const Eigen::Vector2d num = (a.distort(uv) - b.distort(uv)) / (2.0 * h);
+          const double h = test::parameterStep(j);
+          const Eigen::Vector2d num =
+              (test::withParameterShift(cam, j, h).distort(uv) - test::withParameterShift(cam, j, -h).distort(uv)) /
+              (2.0 * h);
           max_rel = std::max(max_rel, (J.col(j) - num).norm() / std::max(1.0, num.norm()));
         }
       }

@@ -16,6 +16,7 @@
 #include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/estimator_options.h"
+#include "support/camera_fixtures.h"
 #include "support/feature_sim.h"
 #include "support/sim_runner.h"
 
@@ -26,11 +27,6 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr int kSeeds = 3;
-
-CameraModel eurocCam0() {
-  return CameraModel(DistortionModel::kRadTan, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375),
-                     Eigen::Vector4d(-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05), 752, 480);
-}
 
 // The nominal calibration with the errors of scripts/simulate --calib-error: the lens that took
 // the pictures.
@@ -73,10 +69,7 @@ CalibRun runCase(const Case& c, unsigned seed, double duration_s = 60.0) {
   FeatureSimOptions so;
   so.seed = seed;
   so.duration_s = duration_s;
-  if (c.agile) {
-    so.trajectory.euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
-    so.trajectory.euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
-  }
+  if (c.agile) so.trajectory.makeAgile();
   if (c.slow) {  // 5x slower than the default, little roll and pitch: ~1-2 cm per frame, nearly straight
     so.trajectory.omega_rad_s *= 0.2;
     so.trajectory.euler_amplitude_rad = Vec3(0.03, 0.03, 0.3);
@@ -84,7 +77,7 @@ CalibRun runCase(const Case& c, unsigned seed, double duration_s = 60.0) {
   }
   // About the tracks a textured EuRoC scene gives the front-end (~150 tracked, ~25 used per frame).
   so.features_per_frame = 300;
-  so.camera_nominal = eurocCam0();
+  so.camera_nominal = eurocCam0Model();
   so.camera_true = c.calib == Calib::kExact ? so.camera_nominal : miscalibrated(so.camera_nominal);
   const Extrinsics nominal_ext = so.extrinsics;
   if (c.calib != Calib::kExact) so.extrinsics = perturbedExtrinsics(nominal_ext, 0.3, 5.0);  // the truth
@@ -232,9 +225,8 @@ TEST(OnlineIntrinsics, ImplausibleEstimateIsResetAndCounted) {
   FeatureSimOptions so;
   so.seed = 4;
   so.duration_s = 20.0;
-  so.trajectory.euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
-  so.trajectory.euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
-  so.camera_true = eurocCam0();
+  so.trajectory.makeAgile();
+  so.camera_true = eurocCam0Model();
   CameraParameters t = so.camera_true.parameters();
   t[0] *= 0.92;
   t[1] *= 0.92;

@@ -39,8 +39,7 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
   so.seed = 21;
   // Roll and pitch of +-0.5 rad at 1.5-1.7 rad/s: the lever arm is observable through the rotation
   // (on the default, gentler motion it barely moves: measured 10.8 -> 13.5 mm).
-  so.trajectory.euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
-  so.trajectory.euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
+  so.trajectory.makeAgile();
   const SimData d = simulate(so);
   // Estimated: start 0.45 deg / 32 mm off, inside a 0.01 rad / 3 cm prior; the filter must pull them in.
   EstimatorOptions eo = defaultSimEstimatorOptions(so);

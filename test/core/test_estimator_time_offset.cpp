@@ -62,10 +62,7 @@ struct OffsetRun {
 // the pose rate, and on the default, gentler motion its std after 25 s is ~0.65 ms.
 OffsetRun runWithDelay(double stamp_delay_s, bool estimate, unsigned seed, double duration_s, bool agile = false) {
   FeatureSimOptions so;
-  if (agile) {
-    so.trajectory.euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
-    so.trajectory.euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
-  }
+  if (agile) so.trajectory.makeAgile();
   so.duration_s = duration_s;
   so.seed = seed;
   so.image_stamp_delay_s = stamp_delay_s;

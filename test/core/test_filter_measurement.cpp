@@ -8,6 +8,7 @@
 
 #include "mono_msckf/core/filter/measurement.h"
 #include "mono_msckf/core/camera/camera_model.h"
+#include "support/camera_fixtures.h"
 
 using namespace mono_msckf;
 
@@ -102,11 +103,7 @@ TEST(FilterMeasurement, PointBehindCameraIsRejected) {
 // The normalized residual u(px; theta) - pi(p_c) of a fixed pixel: with theta_true = theta +
 // dtheta it is H_theta dtheta to first order, i.e. H_theta = -d u(px; theta) / d theta.
 TEST(FilterMeasurement, IntrinsicJacobianMatchesNumericalUndistortion) {
-  const CameraModel radtan(DistortionModel::kRadTan, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375),
-                           Eigen::Vector4d(-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05), 752, 480);
-  const CameraModel equi(DistortionModel::kEquidistant, Eigen::Vector4d(350.0, 351.0, 376.0, 240.5),
-                         Eigen::Vector4d(-0.0073, 0.0442, -0.0406, 0.0071), 752, 480);
-  for (const CameraModel& cam : {radtan, equi}) {
+  for (const CameraModel& cam : {test::eurocCam0Model(), test::wideFisheyeModel()}) {
     double worst = 0.0;
     for (int v = 20; v < 480; v += 110) {
       for (int u = 20; u < 752; u += 140) {
@@ -115,16 +112,10 @@ TEST(FilterMeasurement, IntrinsicJacobianMatchesNumericalUndistortion) {
         ASSERT_TRUE(cam.undistort(px, &uv));
         const Mat28 H = intrinsicJacobian(cam, uv);
         for (int j = 0; j < cam.numParameters(); ++j) {
-          const double h = j < 4 ? 1e-4 : 1e-7;
-          CameraModel a = cam, b = cam;
-          CameraParameters ta = cam.parameters(), tb = cam.parameters();
-          ta[j] += h;
-          tb[j] -= h;
-          a.setParameters(ta);
-          b.setParameters(tb);
+          const double h = test::parameterStep(j);
           Eigen::Vector2d ua, ub;
-          ASSERT_TRUE(a.undistort(px, &ua));
-          ASSERT_TRUE(b.undistort(px, &ub));
+          ASSERT_TRUE(test::withParameterShift(cam, j, h).undistort(px, &ua));
+          ASSERT_TRUE(test::withParameterShift(cam, j, -h).undistort(px, &ub));
           const Eigen::Vector2d num = -(ua - ub) / (2.0 * h);
           worst = std::max(worst, (H.col(j) - num).norm() / std::max(1e-3, num.norm()));
         }

@@ -9,6 +9,7 @@
 #include "mono_msckf/core/filter/chi2.h"
 #include "mono_msckf/core/filter/measurement.h"
 #include "mono_msckf/core/filter/update.h"
+#include "support/camera_fixtures.h"
 
 using namespace mono_msckf;
 
@@ -20,12 +21,6 @@ struct Problem {
   FilterState s;
   std::vector<ProjectedFeature> features;
 };
-
-// EuRoC cam0-like radtan camera (the intrinsics block is 8 wide).
-CameraModel eurocLikeCamera() {
-  return CameraModel(DistortionModel::kRadTan, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375),
-                     Eigen::Vector4d(-0.2834, 0.0740, 0.0002, 0.0000176), 752, 480);
-}
 
 // Copies a feature's compact H into the rows starting at `row` of a full-width H whose column 0
 // is state column c0.
@@ -43,7 +38,7 @@ Problem randomProblem(std::mt19937& rng, int clones, int n_features, bool intrin
   FilterState& s = pr.s;
   s.estimate_extrinsics = true;
   s.estimate_intrinsics = intrinsics;
-  s.camera = eurocLikeCamera();
+  s.camera = test::eurocCam0Model();  // radtan: the intrinsics block is 8 wide
   s.extrinsics.p_c_in_b = Vec3(0.05, 0.0, 0.0);
   for (int k = 0; k < clones; ++k) {
     Clone c;

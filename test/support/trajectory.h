@@ -27,6 +27,14 @@ struct SinusoidTrajectoryParams {
   Vec3 euler_omega_rad_s = Vec3(0.9, 1.1, 0.35);
   Vec3 euler_phase_rad = Vec3(0.3, 0.0, 0.5);
   double yaw_rate_rad_s = 0.0;                  // constant yaw drift added to the sinusoid
+
+  // Roll and pitch of +-0.5 rad at 1.5-1.7 rad/s (EuRoC "medium"-like): the rotation that makes the
+  // lever arm, t_d and the intrinsics observable.
+  SinusoidTrajectoryParams& makeAgile() {
+    euler_amplitude_rad = Vec3(0.5, 0.5, 1.2);
+    euler_omega_rad_s = Vec3(1.5, 1.7, 0.6);
+    return *this;
+  }
 };
 
 class SinusoidTrajectory {
