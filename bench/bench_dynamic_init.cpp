@@ -13,7 +13,7 @@
 using namespace mono_msckf;
 
 int main() {
-  std::vector<double> ms;
+  std::vector<double> ms, sfm_ms, align_ms, window_ms, landmarks, window_it, ba_it;
   int ok = 0;
   for (std::uint32_t seed = 1; seed <= 3; ++seed) {
     test::FeatureSimOptions so;
@@ -35,10 +35,23 @@ int main() {
       const double t0 = bench::nowUs();
       ok += init.tryInitialize(window, imu, &r, &why) ? 1 : 0;
       ms.push_back((bench::nowUs() - t0) / 1000.0);
+      if (r.window_ms <= 0.0) continue;  // refused before the last stage: stage rows only for full runs
+      sfm_ms.push_back(r.sfm_ms);
+      align_ms.push_back(r.alignment_ms);
+      window_ms.push_back(r.window_ms);
+      landmarks.push_back(r.landmarks);
+      window_it.push_back(r.optimizer_iterations);
+      ba_it.push_back(r.sfm_ba_iterations);
     }
   }
   std::printf("dynamic init: %d/%zu initialized\n", ok, ms.size());
   bench::printRow("tryInitialize", ms, "ms");
   std::printf("%-40s max    %9.3f ms\n", "tryInitialize", *std::max_element(ms.begin(), ms.end()));
+  bench::printRow("  sfm (pair, PnP, bundle adjustment)", sfm_ms, "ms");
+  bench::printRow("  alignment (preint, bias, scale)", align_ms, "ms");
+  bench::printRow("  window optimization + covariance", window_ms, "ms");
+  bench::printRow("  landmarks", landmarks, "");
+  bench::printRow("  bundle adjustment iterations", ba_it, "");
+  bench::printRow("  window iterations", window_it, "");
   return 0;
 }

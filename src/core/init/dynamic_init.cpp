@@ -1,6 +1,7 @@
 #include "mono_msckf/core/init/dynamic_init.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -19,6 +20,9 @@ std::string fmt(const char* f, double a, double b) {
 }
 
 bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 }  // namespace
 
@@ -114,6 +118,7 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   out->keyframes = n;
 
   // 1. Up-to-scale SfM.
+  auto t_stage = Clock::now();
   init::SfmOptions so;
   so.focal_px = opt_.focal_px;
   so.pixel_noise_px = opt_.pixel_noise_px;
@@ -121,7 +126,10 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   so.min_tracks = opt_.min_tracks;
   so.ransac_threshold_px = opt_.ransac_threshold_px;
   init::SfmResult sfm;
-  if (!init::solveSfm(kfs, so, &sfm, w)) return false;
+  const bool sfm_ok = init::solveSfm(kfs, so, &sfm, w);
+  out->sfm_ms = msSince(t_stage);
+  if (!sfm_ok) return false;
+  out->sfm_ba_iterations = sfm.ba_iterations;
   out->parallax_deg = sfm.parallax_deg;
   out->sfm_reproj_rms_px = sfm.reproj_rms_px;
   out->landmarks = static_cast<int>(sfm.landmarks.size());
@@ -135,6 +143,7 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   }
 
   // 2. Pre-integration between keyframes (biases zero until estimated).
+  t_stage = Clock::now();
   std::vector<ImuPreintegration> pre;
   for (int k = 0; k + 1 < n; ++k) {
     pre.emplace_back(opt_.imu_noise, Vec3::Zero(), Vec3::Zero());
@@ -166,6 +175,7 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   out->gravity_norm_before_alignment = al.g_in_v_unconstrained.norm();
   out->scale = al.scale;
   out->scale_rel_std = al.scale_rel_std;
+  out->alignment_ms = msSince(t_stage);
   if (!aligned) return false;
 
   // 4. World frame: gravity along -z, yaw as it comes (the smallest rotation), origin at the last
@@ -197,7 +207,10 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   wo.bg_prior_std_rad_s = opt_.bg_prior_std_rad_s;
   wo.ba_prior_std_m_s2 = opt_.ba_prior_std_m_s2;
   init::WindowOptimizerResult wr;
-  if (!init::optimizeWindow(ex_, pre, wo, &states, &lms, &wr, w)) return false;
+  t_stage = Clock::now();
+  const bool window_ok = init::optimizeWindow(ex_, pre, wo, &states, &lms, &wr, w);
+  out->window_ms = msSince(t_stage);
+  if (!window_ok) return false;
   out->reproj_rms_px = wr.reproj_rms_px;
   out->reproj_max_px = wr.reproj_max_px;
   out->imu_chi2_per_dof = wr.imu_chi2_per_dof;

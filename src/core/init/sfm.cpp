@@ -134,7 +134,7 @@ class BundleAdjustment : public LmProblem {
   double evaluate(Eigen::MatrixXd* H, Eigen::VectorXd* g) {
     double cost = 0.0;
     const double k_huber = o_.huber_px / o_.pixel_noise_px;  // in whitened units
-    Eigen::MatrixXd J(2, 13);
+    Eigen::Matrix<double, 2, 13> J;
     for (size_t j = 0; j < s_->landmarks.size(); ++j) {
       const SfmLandmark& l = s_->landmarks[j];
       for (const auto& ob : l.obs) {
@@ -154,7 +154,7 @@ class BundleAdjustment : public LmProblem {
         J.leftCols<6>() = rp.J_anchor * sw;
         J.middleCols<6>(6) = rp.J_target * sw;
         J.col(12) = rp.J_rho * sw;
-        const Eigen::VectorXd rw = rp.r * sw;
+        const Eigen::Vector2d rw = rp.r * sw;
         const int cols[3] = {pose_col_[l.anchor], pose_col_[ob.first], rho_col0_ + static_cast<int>(j)};
         const int widths[3] = {6, 6, 1};
         accumulateNormal<3>(J, rw, cols, widths, H, g);
@@ -185,11 +185,63 @@ class BundleAdjustment : public LmProblem {
   std::vector<double> saved_rho_;
 };
 
-// Pose of a keyframe from triangulated points (RANSAC PnP, normalized coords so K = I), seeded
-// with a neighbour's pose.
+// Gauss-Newton on one camera pose (left perturbation, as the bundle adjustment) from 3D-2D matches,
+// with weights from the robust loss: Huber at thr_norm (a few outliers lose their pull), or, when
+// hard is set, 0/1 (points beyond thr_norm are dropped). Returns the number of points within
+// thr_norm at the final pose.
+int refinePose(const std::vector<Vec3>& X_in_v, const std::vector<Vec2>& uv, double thr_norm, bool hard,
+               int iterations, CameraPose* pose) {
+  int inliers = 0;
+  for (int it = 0; it <= iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    const Mat3 R_c_v = pose->R_w_c.transpose();
+    inliers = 0;
+    for (size_t i = 0; i < X_in_v.size(); ++i) {
+      const Vec3 d = X_in_v[i] - pose->p_c_in_w;
+      const Vec3 Y = R_c_v * d;
+      if (!(Y.z() > 1e-6)) continue;
+      const double iz = 1.0 / Y.z();
+      const Vec2 r = Vec2(Y.x() * iz, Y.y() * iz) - uv[i];
+      const double e = r.norm();
+      if (e <= thr_norm) ++inliers;
+      if (it == iterations) continue;  // the last pass only counts
+      const double w = e <= thr_norm ? 1.0 : (hard ? 0.0 : thr_norm / e);
+      if (w == 0.0) continue;
+      Eigen::Matrix<double, 2, 3> duv_dY;
+      duv_dY << iz, 0.0, -Y.x() * iz * iz, 0.0, iz, -Y.y() * iz * iz;
+      Eigen::Matrix<double, 2, 6> J;
+      J.leftCols<3>() = duv_dY * R_c_v * skew(d);
+      J.rightCols<3>() = -duv_dY * R_c_v;
+      H.noalias() += w * J.transpose() * J;
+      g.noalias() += w * J.transpose() * r;
+    }
+    if (it == iterations) break;
+    const Eigen::Matrix<double, 6, 1> dx = H.ldlt().solve(-g);
+    if (!dx.allFinite()) return 0;
+    pose->R_w_c = expSO3(dx.head<3>()) * pose->R_w_c;
+    pose->p_c_in_w += dx.tail<3>();
+    if (dx.norm() < 1e-10) iterations = it + 1;  // converged: one more pass to count
+  }
+  return inliers;
+}
+
+// Pose of a keyframe from triangulated points (normalized coords, so K = I), seeded with a
+// neighbour's pose. Keyframes are 0.1 s apart, so the seed is close: a robust Gauss-Newton from it
+// is tried first (a fraction of RANSAC's cost). Points triangulated from two close views are
+// noisy, so 20-40 % of them lie beyond the threshold even at the true pose; when more than half
+// do, the seed or the matches are bad and RANSAC PnP decides.
 bool solvePnp(const std::vector<Vec3>& X_in_v, const std::vector<Vec2>& uv, double thr_norm, int min_points,
               CameraPose* pose) {
   if (static_cast<int>(X_in_v.size()) < min_points) return false;
+  CameraPose refined = *pose;
+  const int n = static_cast<int>(X_in_v.size());
+  refinePose(X_in_v, uv, thr_norm, false, 8, &refined);
+  const int inliers = refinePose(X_in_v, uv, thr_norm, true, 3, &refined);
+  if (inliers >= min_points && 2 * inliers >= n && refined.R_w_c.allFinite() && refined.p_c_in_w.allFinite()) {
+    *pose = refined;
+    return true;
+  }
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> img;
   for (size_t i = 0; i < X_in_v.size(); ++i) {
@@ -203,10 +255,10 @@ bool solvePnp(const std::vector<Vec3>& X_in_v, const std::vector<Vec2>& uv, doub
   cv::eigen2cv(R_c_v, Rcv);
   cv::Rodrigues(Rcv, rvec);
   cv::eigen2cv(t, tvec);
-  std::vector<int> inliers;
+  std::vector<int> ransac_inliers;
   const bool ok = cv::solvePnPRansac(obj, img, cv::Mat::eye(3, 3, CV_64F), cv::Mat(), rvec, tvec, true, 100,
-                                     static_cast<float>(thr_norm), 0.99, inliers, cv::SOLVEPNP_ITERATIVE);
-  if (!ok || static_cast<int>(inliers.size()) < min_points) return false;
+                                     static_cast<float>(thr_norm), 0.99, ransac_inliers, cv::SOLVEPNP_ITERATIVE);
+  if (!ok || static_cast<int>(ransac_inliers.size()) < min_points) return false;
   cv::Mat Rm;
   cv::Rodrigues(rvec, Rm);
   Mat3 R;
@@ -401,7 +453,7 @@ bool solveSfm(const std::vector<FeatureFrame>& kfs, const SfmOptions& opt, SfmRe
   BundleAdjustment ba(out, opt);
   LmOptions lo;
   lo.max_iterations = opt.ba_iterations;
-  solveLm(&ba, lo);
+  out->ba_iterations = solveLm(&ba, lo).iterations;
   ba.stats(&out->reproj_rms_px, &out->reproj_max_px, &out->observations);
   return true;
 }

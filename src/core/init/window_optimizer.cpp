@@ -109,7 +109,7 @@ class WindowProblem : public LmProblem {
       if (!H) continue;
       // Central differences on the manifold: 30 evaluations of a cheap residual per interval,
       // and no hand-derived Jacobian to get wrong (the factor count is small).
-      Eigen::MatrixXd J(15, 30);
+      Eigen::Matrix<double, 15, 30> J;
       const double h = 1e-6;
       for (int c = 0; c < 30; ++c) {
         Vec15 d = Vec15::Zero();
@@ -123,8 +123,7 @@ class WindowProblem : public LmProblem {
       }
       const int cols[2] = {15 * k, 15 * (k + 1)};
       const int widths[2] = {15, 15};
-      const Eigen::VectorXd rv = r;
-      accumulateNormal<2>(J, rv, cols, widths, H, g);
+      accumulateNormal<2>(J, r, cols, widths, H, g);
     }
     return cost;
   }
@@ -133,7 +132,7 @@ class WindowProblem : public LmProblem {
     double cost = 0.0;
     const std::vector<CameraPose> cams = cameras();
     const double k_huber = o_.huber_px / o_.pixel_noise_px;
-    Eigen::MatrixXd J(2, 13);
+    Eigen::Matrix<double, 2, 13> J;
     for (size_t j = 0; j < lm_->size(); ++j) {
       const SfmLandmark& l = (*lm_)[j];
       const int a = l.anchor;
@@ -159,7 +158,7 @@ class WindowProblem : public LmProblem {
         J.middleCols<3>(6) = Jt.leftCols<3>();
         J.middleCols<3>(9) = Jt.rightCols<3>();
         J.col(12) = rp.J_rho * sw;
-        const Eigen::VectorXd rw = rp.r * sw;
+        const Eigen::Vector2d rw = rp.r * sw;
         const int cols[5] = {15 * a + kErrTheta, 15 * a + kErrPos, 15 * t + kErrTheta, 15 * t + kErrPos,
                              15 * n_ + static_cast<int>(j)};
         const int widths[5] = {3, 3, 3, 3, 1};

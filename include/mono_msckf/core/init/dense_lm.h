@@ -30,8 +30,10 @@ class LmProblem {
 
 // Schur complement of H on its diagonal tail of size m: S = H_pp - H_pl D^-1 H_lp.
 Eigen::MatrixXd schurReduce(const Eigen::MatrixXd& H, int m);
-// Solves H dx = rhs through the Schur complement of its diagonal tail; false if singular.
-bool schurSolve(const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, int m, Eigen::VectorXd* dx);
+// Solves (H + diag(extra_diagonal)) dx = rhs through the Schur complement of its diagonal tail;
+// false if singular.
+bool schurSolve(const Eigen::MatrixXd& H, const Eigen::VectorXd& extra_diagonal, const Eigen::VectorXd& rhs, int m,
+                Eigen::VectorXd* dx);
 
 struct LmOptions {
   int max_iterations = 20;
@@ -49,21 +51,23 @@ struct LmSummary {
 
 LmSummary solveLm(LmProblem* problem, const LmOptions& opt);
 
-// Adds r' J' J r style contributions of one residual block to dense normal equations: J is split
-// in column groups, cols[k] is the first column of group k in the global vector (negative: held
-// constant, skipped), widths[k] its width.
-template <int N>
-void accumulateNormal(const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>& J, const Eigen::VectorXd& r,
-                      const int (&cols)[N], const int (&widths)[N], Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+// Adds one residual block's J^T J and J^T r to dense normal equations: J is split in column
+// groups, cols[k] is the first column of group k in the global vector (negative: held constant,
+// skipped), widths[k] its width. The blocks are a few columns wide: coefficient-wise (lazy)
+// products, which skip the general matrix-product set-up that dominates at these sizes.
+template <int N, typename JType, typename RType>
+void accumulateNormal(const Eigen::MatrixBase<JType>& J, const Eigen::MatrixBase<RType>& r, const int (&cols)[N],
+                      const int (&widths)[N], Eigen::MatrixXd* H, Eigen::VectorXd* g) {
   int ja = 0;
   for (int a = 0; a < N; ++a) {
     if (cols[a] >= 0) {
-      g->segment(cols[a], widths[a]) += J.middleCols(ja, widths[a]).transpose() * r;
+      const auto Ja = J.middleCols(ja, widths[a]);
+      g->segment(cols[a], widths[a]).noalias() += Ja.transpose().lazyProduct(r);
       int jb = 0;
       for (int b = 0; b < N; ++b) {
         if (cols[b] >= 0)
-          H->block(cols[a], cols[b], widths[a], widths[b]) +=
-              J.middleCols(ja, widths[a]).transpose() * J.middleCols(jb, widths[b]);
+          H->block(cols[a], cols[b], widths[a], widths[b]).noalias() +=
+              Ja.transpose().lazyProduct(J.middleCols(jb, widths[b]));
         jb += widths[b];
       }
     }

@@ -82,6 +82,11 @@ struct DynamicInitResult {
   double imu_chi2_per_dof = 0.0;
   double rotation_residual_deg = 0.0;   // camera vs gyro, after the gyro-bias fit
   int optimizer_iterations = 0;
+  int sfm_ba_iterations = 0;
+  // Wall time of the stages that ran (a refused attempt leaves the later ones at 0).
+  double sfm_ms = 0.0;                  // keyframes, reference pair, poses, bundle adjustment
+  double alignment_ms = 0.0;            // pre-integration, gyro bias, velocities / gravity / scale
+  double window_ms = 0.0;               // tightly-coupled optimization and its marginal covariance
 };
 
 class DynamicInitializer {

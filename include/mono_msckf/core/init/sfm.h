@@ -49,6 +49,7 @@ struct SfmResult {
   double reproj_rms_px = 0.0;         // after bundle adjustment
   double reproj_max_px = 0.0;
   int observations = 0;               // residuals in the bundle adjustment
+  int ba_iterations = 0;
 };
 
 // Median angle between the bearings of b and those of a rotated by the best-fit rotation a -> b;
