@@ -40,6 +40,9 @@ find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d video calib3d imgcodecs)
 # Boost.Math (chi-square quantiles of the gate): header-only.
 find_package(Boost REQUIRED)
+# yaml-cpp (calibration files, the offline config). Its config sets YAML_CPP_LIBRARIES and
+# YAML_CPP_INCLUDE_DIR on Ubuntu 20.04 (0.6) and Debian 12 (0.7) alike; the target names differ.
+find_package(yaml-cpp REQUIRED)
 
 # SuiteSparse ships no CMake config on Debian 12 / Ubuntu 20.04: find SPQR by hand.
 find_path(SPQR_INCLUDE_DIR SuiteSparseQR.hpp PATH_SUFFIXES suitesparse)
@@ -78,8 +81,8 @@ add_library(mono_msckf_core ${CORE_SOURCES})
 target_include_directories(mono_msckf_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
 target_include_directories(mono_msckf_core SYSTEM PUBLIC
-  ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS} ${SPQR_INCLUDE_DIR} ${Boost_INCLUDE_DIRS})
-target_link_libraries(mono_msckf_core PUBLIC ${OpenCV_LIBS} ${SUITESPARSE_LIBRARIES})
+  ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS} ${SPQR_INCLUDE_DIR} ${Boost_INCLUDE_DIRS} ${YAML_CPP_INCLUDE_DIR})
+target_link_libraries(mono_msckf_core PUBLIC ${OpenCV_LIBS} ${SUITESPARSE_LIBRARIES} ${YAML_CPP_LIBRARIES})
 
 # ---------------------------------------------------------------------------
 # Tests (gtest) and benchmarks on the core. test/support holds shared test

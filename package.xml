@@ -33,6 +33,7 @@
   <depend>libopencv-dev</depend>
   <depend>suitesparse</depend>
   <depend>boost</depend>
+  <depend>yaml-cpp</depend>
 
   <exec_depend>rviz</exec_depend>
   <exec_depend>rostest</exec_depend>

@@ -22,6 +22,15 @@
 
 namespace mono_msckf {
 
+const char* toString(InitMethod m) {
+  switch (m) {
+    case InitMethod::kNone: return "none";
+    case InitMethod::kStillScene: return "still scene";
+    case InitMethod::kMotion: return "motion";
+  }
+  return "?";
+}
+
 namespace {
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t0) {
@@ -159,8 +168,8 @@ struct Estimator::Impl {
   bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   bool tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why);
   bool tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out);
-  void startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, const std::string& message,
-                    EstimatorOutput* out);
+  void startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, InitMethod method,
+                    const std::string& message, EstimatorOutput* out);
   void updateWithTracks(EstimatorOutput* out);
   void augmentAtImageTime();
   bool keepTimeOffsetPlausible(std::string* warning);
@@ -203,7 +212,7 @@ struct Estimator::Impl {
   std::deque<EstimatorOutput> outputs;
 };
 
-void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P,
+void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, InitMethod method,
                                    const std::string& message, EstimatorOutput* out) {
   startFilter(x, P);
   augmentAtImageTime();
@@ -211,6 +220,7 @@ void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, con
   ++next_clone_id;
   dynamic_window.clear();
   out->just_initialized = true;
+  out->init_method = method;
   out->health = Health::kOk;
   out->health_message = message;
   fillOutput(out);
@@ -228,7 +238,7 @@ bool Estimator::Impl::tryStaticInit(const FeatureFrame& f, StillStatus st, Estim
   os << "initialized from " << r.imu_samples << " still IMU samples over " << (f.t_s - r.still_start_s)
      << " s; gyro bias " << r.state.bg_rad_s.transpose() << " rad/s; accel std " << r.accel_std_m_s2.transpose()
      << " m/s^2";
-  startAtFrame(f, r.state, r.P, os.str(), out);
+  startAtFrame(f, r.state, r.P, InitMethod::kStillScene, os.str(), out);
   return true;
 }
 
@@ -252,12 +262,16 @@ bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out
   last_dynamic_try_t = f.t_s;
   const std::vector<FeatureFrame> window(dynamic_window.begin(), dynamic_window.end());
   DynamicInitResult r;
-  if (!dynamic.tryInitialize(window, imu, &r, &dynamic_why)) return false;
+  const auto t0 = Clock::now();
+  const bool ok = dynamic.tryInitialize(window, imu, &r, &dynamic_why);
+  out->timings.dynamic_init_ms = msSince(t0);
+  if (!ok) return false;
   std::ostringstream os;
   os << "initialized from motion over " << span << " s: " << r.keyframes << " keyframes, " << r.landmarks
      << " landmarks, scale std " << 100.0 * r.scale_rel_std << " %, reprojection rms " << r.reproj_rms_px
      << " px, gyro bias " << r.state.bg_rad_s.transpose() << " rad/s, speed " << r.state.v_b_in_w.norm() << " m/s";
-  startAtFrame(f, r.state, r.P, os.str(), out);
+  startAtFrame(f, r.state, r.P, InitMethod::kMotion, os.str(), out);
+  out->init_window = r.window_states;
   return true;
 }
 

@@ -4,7 +4,9 @@
 // exactly the condition the nodelets wait for).
 //
 // Usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--image-topic T] [--imu-topic T]
-//                [--no-asl-calibration] [--max-frames N] [--quiet]
+//                [--no-asl-calibration] [--max-frames N] [--start-s S] [--quiet]
+// --start-s S skips the first S seconds of the input (images and IMU), as if the recording had
+// started there: a flying start when the sequence is in motion by then.
 // The summary goes to stdout; its last line is REALTIME_FACTOR=<value>. Exit code: 0 ok, 1 invalid
 // configuration or input (an input that cannot be read to its end: the trajectory up to
 // there is still written), 2 usage, 3 no pose at all.
@@ -19,6 +21,7 @@
 #include <mutex>
 #include <thread>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <sstream>
@@ -46,13 +49,14 @@ struct Args {
   std::string image_topic = "/cam0/image_raw", imu_topic = "/imu0";
   bool asl_calibration = true, quiet = false;
   long max_frames = -1;
+  double start_s = 0.0;
 };
 
 int usage(const char* msg) {
   if (msg) std::fprintf(stderr, "offline: %s\n", msg);
   std::fprintf(stderr,
                "usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--image-topic T] [--imu-topic T]\n"
-               "               [--no-asl-calibration] [--max-frames N] [--quiet]\n"
+               "               [--no-asl-calibration] [--max-frames N] [--start-s S] [--quiet]\n"
                "  writes DIR/trajectory.tum, DIR/trajectory.csv (EuRoC layout), DIR/timing.csv;\n"
                "  the last line printed is REALTIME_FACTOR=<data duration / wall time>.\n");
   return 2;
@@ -74,6 +78,15 @@ bool parseArgs(int argc, char** argv, Args* a, int* rc) {
     if (k == "--imu-topic" && value(&a->imu_topic)) continue;
     if (k == "--max-frames" && value(&v)) {
       a->max_frames = std::atol(v.c_str());
+      continue;
+    }
+    if (k == "--start-s" && value(&v)) {
+      char* end = nullptr;
+      a->start_s = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(a->start_s >= 0.0)) {
+        *rc = usage(("--start-s needs a number of seconds >= 0, not '" + v + "'").c_str());
+        return false;
+      }
       continue;
     }
     if (k == "--no-asl-calibration") {
@@ -257,7 +270,9 @@ class OfflineRun {
     reader_ = openSequence(args_.input, args_.image_topic, args_.imu_topic, &error);
     if (!reader_) return fail(error);
     if (!makeDirs(args_.out)) return fail("cannot create " + args_.out);
-    if (!traj_.open(args_.out, &error) || !timing_.open(args_.out + "/timing.csv", &error)) return fail(error);
+    if (!traj_.open(args_.out, &error) || !timing_.open(args_.out + "/timing.csv", &error) ||
+        !inits_.open(args_.out, &error))
+      return fail(error);
     frontend_ = makeFrontend(cfg_);
     estimator_ = makeEstimator(cfg_);
     check_.setRate(cfg_.imu_rate_hz);
@@ -274,6 +289,7 @@ class OfflineRun {
     Prefetcher::Item item;
     while (prefetch.next(&item)) {
       if (args_.max_frames >= 0 && static_cast<long>(frames_) >= args_.max_frames) break;
+      if (beforeStart(item)) continue;
       processImage(item);
       progress.update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
     }
@@ -354,6 +370,23 @@ class OfflineRun {
     ++imu_fed_;
   }
 
+  // --start-s: true for an image before the start; at the first image after it, the IMU before it
+  // is skipped too (never fed: the run begins as a recording started there would).
+  bool beforeStart(const Prefetcher::Item& item) {
+    if (!(args_.start_s > 0.0) || started_) return false;
+    if (start_stamp_ < -1e299) start_stamp_ = item.t_s + args_.start_s;
+    if (item.t_s < start_stamp_) {
+      ++skipped_images_;
+      return true;
+    }
+    const std::size_t imu_before = next_imu_;
+    while (next_imu_ < imu_.size() && imu_[next_imu_].t_s < item.t_s + cfg_.timeshift_cam_imu_s) ++next_imu_;
+    std::printf("start: %.3f s into the input (t = %.3f s): %zu images and %zu IMU samples before it skipped\n",
+                args_.start_s, item.t_s, skipped_images_, next_imu_ - imu_before);
+    started_ = true;
+    return false;
+  }
+
   // IMU up to t, then the first sample after t: the IMU covers the image time.
   void feedImuUpTo(double t) {
     while (next_imu_ < imu_.size() && imu_[next_imu_].t_s <= t) feedImu(imu_[next_imu_++]);
@@ -412,7 +445,9 @@ class OfflineRun {
   void handleOutput(const EstimatorOutput& out, FrameTiming* ft) {
     if (out.just_initialized) {
       init_t_ = out.state.t_s;
-      std::printf("initialized at t = %.3f s (%.2f s after the first image)\n", init_t_, init_t_ - first_t_);
+      std::printf("initialized at t = %.3f s (%.2f s after the first image) from %s\n", init_t_, init_t_ - first_t_,
+                  toString(out.init_method));
+      inits_.write(out);
     }
     if (out.health == Health::kDiverged) {
       // The one place the runner reacts to a divergence, as the nodelet does: reset, re-initialize.
@@ -444,6 +479,10 @@ class OfflineRun {
   std::unique_ptr<Estimator> estimator_;
   TrajectoryWriter traj_;
   TimingWriter timing_;
+  InitializationWriter inits_;
+  double start_stamp_ = -1e300;
+  bool started_ = false;
+  std::size_t skipped_images_ = 0;
   ImuStreamCheck check_;
   std::vector<ImuSample> imu_;
   std::size_t next_imu_ = 0, imu_fed_ = 0, imu_refused_ = 0, frames_ = 0, frames_bad_ = 0, resets_ = 0;

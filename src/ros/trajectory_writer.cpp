@@ -52,7 +52,8 @@ bool TimingWriter::open(const std::string& path, std::string* error) {
     return false;
   }
   f_ << "t,frontend_ms,backend_ms,fe_detect_ms,fe_track_ms,fe_ransac_ms,fe_orb_gate_ms,be_propagate_ms,"
-        "be_augment_ms,be_triangulate_ms,be_update_ms,be_prune_ms,features,features_used,initialized,max_displacement_px,zupt\n";
+        "be_augment_ms,be_triangulate_ms,be_update_ms,be_prune_ms,features,features_used,initialized,max_displacement_px,zupt,"
+        "be_dynamic_init_ms\n";
   f_ << std::setprecision(4) << std::fixed;
   return true;
 }
@@ -62,7 +63,44 @@ void TimingWriter::write(const FrameTiming& t) {
      << t.fe.detect_ms << ',' << t.fe.track_ms << ',' << t.fe.ransac_ms << ',' << t.fe.orb_gate_ms << ','
      << t.be.propagate_ms << ',' << t.be.augment_ms << ',' << t.be.triangulate_ms << ',' << t.be.update_ms << ','
      << t.be.prune_ms << ',' << t.features << ',' << t.features_used << ',' << (t.initialized ? 1 : 0) << ',' << t.max_displacement_px << ','
-     << (t.zupt ? 1 : 0) << '\n';
+     << (t.zupt ? 1 : 0) << ',' << t.be.dynamic_init_ms << '\n';
+}
+
+bool InitializationWriter::open(const std::string& out_dir, std::string* error) {
+  init_.open(out_dir + "/initialization.csv");
+  window_.open(out_dir + "/initialization_window.csv");
+  if (!init_ || !window_) {
+    *error = "cannot create initialization files in " + out_dir;
+    return false;
+  }
+  init_ << "t,method,px,py,pz,qx,qy,qz,qw,vx,vy,vz,bgx,bgy,bgz,bax,bay,baz";
+  for (int r = 0; r < 15; ++r)
+    for (int c = 0; c < 15; ++c) init_ << ",P" << r << '_' << c;
+  init_ << '\n';
+  window_ << "init,t,px,py,pz,qx,qy,qz,qw,vx,vy,vz\n";
+  return true;
+}
+
+void InitializationWriter::write(const EstimatorOutput& out) {
+  const ImuState& s = out.state;
+  const Quaternion q = s.q_w_b.normalized().canonical();
+  init_ << std::setprecision(9) << std::fixed << s.t_s << ',' << (out.init_method == InitMethod::kMotion ? "motion" : "still")
+        << ',' << s.p_b_in_w.x() << ',' << s.p_b_in_w.y() << ',' << s.p_b_in_w.z() << ',' << q.x() << ',' << q.y()
+        << ',' << q.z() << ',' << q.w() << ',' << s.v_b_in_w.x() << ',' << s.v_b_in_w.y() << ',' << s.v_b_in_w.z()
+        << ',' << s.bg_rad_s.x() << ',' << s.bg_rad_s.y() << ',' << s.bg_rad_s.z() << ',' << s.ba_m_s2.x() << ','
+        << s.ba_m_s2.y() << ',' << s.ba_m_s2.z() << std::scientific;
+  for (int r = 0; r < 15; ++r)
+    for (int c = 0; c < 15; ++c) init_ << ',' << out.P_imu(r, c);
+  init_ << '\n';
+  for (const ImuState& w : out.init_window) {
+    const Quaternion qw = w.q_w_b.normalized().canonical();
+    window_ << std::setprecision(9) << std::fixed << count_ << ',' << w.t_s << ',' << w.p_b_in_w.x() << ','
+            << w.p_b_in_w.y() << ',' << w.p_b_in_w.z() << ',' << qw.x() << ',' << qw.y() << ',' << qw.z() << ','
+            << qw.w() << ',' << w.v_b_in_w.x() << ',' << w.v_b_in_w.y() << ',' << w.v_b_in_w.z() << '\n';
+  }
+  init_.flush();
+  window_.flush();
+  ++count_;
 }
 
 }  // namespace mono_msckf

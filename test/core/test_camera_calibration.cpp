@@ -12,7 +12,7 @@
 #include "mono_msckf/core/camera/calibration_writer.h"
 #include "mono_msckf/core/config/param_source.h"
 #include "mono_msckf/core/config/yaml_param_source.h"
-#include "mono_msckf/core/camera/yaml_subset.h"
+#include "mono_msckf/core/camera/yaml_document.h"
 #include "support/shared_data.h"
 
 using namespace mono_msckf;
@@ -164,10 +164,10 @@ TEST(Calibration, LoadsImuNoiseFromEurocAndKalibr) {
   EXPECT_NE(err.find("gyroscope_random_walk"), std::string::npos) << err;
 }
 
-TEST(YamlSubset, ParsesNestedStructuresAndRejectsTheRest) {
+TEST(YamlDocument, ParsesNestedStructuresAndRejectsWhatTheReadersCannotTrust) {
   YamlNode root;
   std::string err;
-  ASSERT_TRUE(parseYamlSubset("%YAML:1.0\n---\na: 1 # c\nb:\n  c: [1, [2, 3], 'x y']\n  d:\n  - 4\n  - [5, 6]\n"
+  ASSERT_TRUE(parseYaml("%YAML:1.0\n---\na: 1 # c\nb:\n  c: [1, [2, 3], 'x y']\n  d:\n  - 4\n  - [5, 6]\n"
                               "e: \"quoted # not a comment\"\nf: []\ng: {}\n",
                               &root, &err))
       << err;
@@ -186,12 +186,21 @@ TEST(YamlSubset, ParsesNestedStructuresAndRejectsTheRest) {
   EXPECT_EQ(root.find("e")->scalar(), "quoted # not a comment");
   EXPECT_TRUE(root.find("f")->isSequence());
   EXPECT_TRUE(root.find("g")->isMap());
-  EXPECT_FALSE(parseYamlSubset("a: [1, 2\n", &root, &err));
-  EXPECT_FALSE(parseYamlSubset("a: 1\na: 2\n", &root, &err));
-  EXPECT_NE(err.find("duplicate"), std::string::npos);
-  EXPECT_FALSE(parseYamlSubset("a: &anchor 1\n", &root, &err));
-  EXPECT_FALSE(parseYamlSubset("a: 1\n   b: 2\n", &root, &err));
-  EXPECT_FALSE(parseYamlSubset("just text\n", &root, &err));
+  // Anchors are YAML (yaml-cpp resolves them).
+  ASSERT_TRUE(parseYaml("a: &k [1, 2]\nb: *k\n", &root, &err)) << err;
+  std::vector<double> anchored;
+  ASSERT_TRUE(root.find("b")->asDoubles(&anchored));
+  EXPECT_EQ(anchored, (std::vector<double>{1, 2}));
+  // Errors name the (1-based) line.
+  EXPECT_FALSE(parseYaml("a: 1\nb: [1, 2\n", &root, &err));
+  EXPECT_NE(err.find("line "), std::string::npos) << err;
+  EXPECT_FALSE(parseYaml("a: 1\nb:\n  c: 1\n  c: 2\n", &root, &err));
+  EXPECT_NE(err.find("duplicate key 'c'"), std::string::npos) << err;
+  EXPECT_NE(err.find("line 4"), std::string::npos) << err;
+  EXPECT_FALSE(parseYaml("a: 1\n   b: 2\n", &root, &err));
+  EXPECT_FALSE(parseYaml("just text\n", &root, &err));
+  EXPECT_NE(err.find("not a mapping"), std::string::npos) << err;
+  EXPECT_FALSE(parseYaml("- 1\n- 2\n", &root, &err));
 }
 
 // The estimated calibration written back (calibration_writer.h) reads back through the same loaders

@@ -23,11 +23,20 @@ struct FilterState;       // defined in core/filter/state.h
 struct BackendTimings {  // milliseconds, one frame
   double propagate_ms = 0.0, augment_ms = 0.0, triangulate_ms = 0.0, update_ms = 0.0, prune_ms = 0.0,
          total_ms = 0.0;
+  double dynamic_init_ms = 0.0;  // a dynamic-initialization attempt on this frame (0: none ran)
 };
+
+enum class InitMethod { kNone, kStillScene, kMotion };
+const char* toString(InitMethod m);
 
 struct EstimatorOutput {
   bool initialized = false;
   bool just_initialized = false;
+  // On the frame that initialized (just_initialized): how, and for a start from motion the
+  // initializer's keyframe states (oldest first, the last one is `state`; their metric scale and
+  // gravity are what the initializer recovered). Empty otherwise.
+  InitMethod init_method = InitMethod::kNone;
+  std::vector<ImuState> init_window;
   Health health = Health::kNotInitialized;
   std::string health_message;
   ImuState state;                                   // at the frame time

@@ -1,6 +1,8 @@
 // Offline runner outputs: trajectory.tum (t x y z qx qy qz qw), trajectory.csv (EuRoC
 // state_groundtruth layout), covariance.csv (orientation and position blocks of the IMU error-state
-// covariance, for NEES) and timing.csv (one row per frame). ROS-free.
+// covariance, for NEES), timing.csv (one row per frame) and, per initialization, the state handed
+// to the filter (initialization.csv) and an initializer's keyframe window (initialization_window.csv).
+// ROS-free.
 #pragma once
 
 #include <fstream>
@@ -44,6 +46,20 @@ class TimingWriter {
 
  private:
   std::ofstream f_;
+};
+
+// initialization.csv: one row per initialization (a reset and a new start add one): time, method
+// (still / motion), the handed-over IMU state and its full 15x15 error-state covariance, row-major,
+// [dtheta (world), dv, dp, dbg, dba]. initialization_window.csv: a start from motion's keyframe
+// states (init = the row index in initialization.csv), for its metric scale against the truth.
+class InitializationWriter {
+ public:
+  bool open(const std::string& out_dir, std::string* error);
+  void write(const EstimatorOutput& just_initialized);
+
+ private:
+  std::ofstream init_, window_;
+  int count_ = 0;
 };
 
 }  // namespace mono_msckf

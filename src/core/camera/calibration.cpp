@@ -3,7 +3,7 @@
 #include <cmath>
 #include <iomanip>
 
-#include "mono_msckf/core/camera/yaml_subset.h"
+#include "mono_msckf/core/camera/yaml_document.h"
 
 namespace mono_msckf {
 
@@ -141,7 +141,7 @@ void CameraCalibration::print(std::ostream& os) const {
 
 bool loadEurocCameraYaml(const std::string& path, CameraCalibration* out, std::string* error) {
   YamlNode root;
-  if (!loadYamlSubsetFile(path, &root, error)) return false;
+  if (!loadYamlFile(path, &root, error)) return false;
   const std::string where = path;
   if (!root.isMap()) return fail(error, where + ": not a mapping");
   CameraCalibration c;
@@ -173,7 +173,7 @@ bool loadEurocCameraYaml(const std::string& path, CameraCalibration* out, std::s
 bool loadKalibrCamchain(const std::string& path, const std::string& camera_name, CameraCalibration* out,
                         std::string* error) {
   YamlNode root;
-  if (!loadYamlSubsetFile(path, &root, error)) return false;
+  if (!loadYamlFile(path, &root, error)) return false;
   const YamlNode* cam = root.find(camera_name);
   if (!cam || !cam->isMap()) return fail(error, path + ": no camera '" + camera_name + "'");
   const std::string where = path + " " + camera_name;
@@ -195,7 +195,7 @@ bool loadKalibrCamchain(const std::string& path, const std::string& camera_name,
 
 bool loadImuNoiseYaml(const std::string& path, ImuNoise* noise, double* rate_hz, std::string* error) {
   YamlNode root;
-  if (!loadYamlSubsetFile(path, &root, error)) return false;
+  if (!loadYamlFile(path, &root, error)) return false;
   const YamlNode* imu = &root;
   if (const YamlNode* sub = root.find("imu0")) imu = sub;
   if (!imu->isMap()) return fail(error, path + ": not a mapping");

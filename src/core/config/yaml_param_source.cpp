@@ -6,7 +6,7 @@ namespace mono_msckf {
 
 bool YamlParamSource::fromFile(const std::string& path, YamlParamSource* out, std::string* error) {
   YamlNode root;
-  if (!loadYamlSubsetFile(path, &root, error)) return false;
+  if (!loadYamlFile(path, &root, error)) return false;
   *out = YamlParamSource(std::move(root), path);
   return true;
 }
@@ -14,7 +14,7 @@ bool YamlParamSource::fromFile(const std::string& path, YamlParamSource* out, st
 bool YamlParamSource::fromText(const std::string& text, const std::string& name, YamlParamSource* out,
                                std::string* error) {
   YamlNode root;
-  if (!parseYamlSubset(text, &root, error)) return false;
+  if (!parseYaml(text, &root, error)) return false;
   *out = YamlParamSource(std::move(root), name);
   return true;
 }

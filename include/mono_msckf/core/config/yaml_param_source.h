@@ -1,10 +1,10 @@
 // ParamSource over a YAML document (the offline runner's config file, EuRoC sensor.yaml files),
-// parsed by the calibration reader's YAML subset (core/camera/yaml_subset.h).
+// parsed by yaml-cpp into the calibration readers' tree (core/camera/yaml_document.h).
 #pragma once
 
 #include <string>
 
-#include "mono_msckf/core/camera/yaml_subset.h"
+#include "mono_msckf/core/camera/yaml_document.h"
 #include "mono_msckf/core/config/param_source.h"
 
 namespace mono_msckf {

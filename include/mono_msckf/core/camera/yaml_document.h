@@ -1,9 +1,9 @@
-// A reader for the small subset of YAML that calibration files use (EuRoC sensor.yaml, Kalibr
-// camchain/imu yaml): block mappings by indentation, block sequences ("- item"), flow sequences
-// ("[1, 2, [3, 4]]", possibly spread over lines), plain or quoted scalars, comments, "%YAML" and
-// "---" lines. cv::FileStorage refuses files without a "%YAML:1.0" header (Kalibr writes none), and
-// a new dependency is not worth two file formats, hence this reader. Anchors, tags, multi-line
-// strings and flow mappings with content are not supported (reported as errors, never guessed).
+// A parsed YAML document (calibration files: EuRoC sensor.yaml, Kalibr camchain / imu yaml; the
+// offline runner's config) as a small immutable tree with the typed accessors the readers need.
+// Parsing is yaml-cpp's (full YAML 1.2, anchors included); this layer adds what the readers rely
+// on: the document must be a mapping, a key repeated in one mapping is an error (yaml-cpp keeps one
+// silently: a calibration with two `intrinsics` keys must not load), and parse errors name the line.
+// OpenCV's "%YAML:1.0" first line (EuRoC files), which is not a YAML directive, is accepted.
 #pragma once
 
 #include <string>
@@ -49,8 +49,10 @@ class YamlNode {
   std::vector<std::pair<std::string, YamlNode>> entries_;
 };
 
-// Parses text; false with a message naming the line on anything outside the subset.
-bool parseYamlSubset(const std::string& text, YamlNode* root, std::string* error);
-bool loadYamlSubsetFile(const std::string& path, YamlNode* root, std::string* error);
+// Parses text; false with a message naming the line (1-based) on a syntax error, a duplicate key
+// or a document that is not a mapping.
+bool parseYaml(const std::string& text, YamlNode* root, std::string* error);
+// As parseYaml; messages start with the path.
+bool loadYamlFile(const std::string& path, YamlNode* root, std::string* error);
 
 }  // namespace mono_msckf
