@@ -4,7 +4,9 @@
 // exactly the condition the nodelets wait for).
 //
 // Usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--image-topic T] [--imu-topic T]
-//                [--no-asl-calibration] [--max-frames N] [--start-s S] [--quiet]
+//                [--no-asl-calibration] [--max-frames N] [--start-s S] [--serial] [--quiet]
+// The front-end of a frame runs beside the back-end of the previous ones (two threads, as the
+// nodelets); --serial runs them one after the other (the same results, for timing comparisons).
 // --start-s S skips the first S seconds of the input (images and IMU), as if the recording had
 // started there: a flying start when the sequence is in motion by then.
 // The summary goes to stdout; its last line is REALTIME_FACTOR=<value>. Exit code: 0 ok, 1 invalid
@@ -50,13 +52,14 @@ struct Args {
   bool asl_calibration = true, quiet = false;
   long max_frames = -1;
   double start_s = 0.0;
+  bool serial = false;
 };
 
 int usage(const char* msg) {
   if (msg) std::fprintf(stderr, "offline: %s\n", msg);
   std::fprintf(stderr,
                "usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--image-topic T] [--imu-topic T]\n"
-               "               [--no-asl-calibration] [--max-frames N] [--start-s S] [--quiet]\n"
+               "               [--no-asl-calibration] [--max-frames N] [--start-s S] [--serial] [--quiet]\n"
                "  writes DIR/trajectory.tum, DIR/trajectory.csv (EuRoC layout), DIR/timing.csv;\n"
                "  the last line printed is REALTIME_FACTOR=<data duration / wall time>.\n");
   return 2;
@@ -87,6 +90,10 @@ bool parseArgs(int argc, char** argv, Args* a, int* rc) {
         *rc = usage(("--start-s needs a number of seconds >= 0, not '" + v + "'").c_str());
         return false;
       }
+      continue;
+    }
+    if (k == "--serial") {
+      a->serial = true;
       continue;
     }
     if (k == "--no-asl-calibration") {
@@ -286,16 +293,67 @@ class OfflineRun {
     Progress progress(reader_->numImages(), !args_.quiet && ::isatty(2));
     run_start_ = Clock::now();
     Prefetcher prefetch(reader_.get(), 8);
-    Prefetcher::Item item;
-    while (prefetch.next(&item)) {
-      if (args_.max_frames >= 0 && static_cast<long>(frames_) >= args_.max_frames) break;
-      if (beforeStart(item)) continue;
-      processImage(item);
-      progress.update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
-    }
+    if (args_.serial || gyro_bias_.lagFrames() < 1) runSerial(&prefetch, &progress);
+    else runPipelined(&prefetch, &progress);
     wall_s_ = msSince(run_start_) * 1e-3;
     read_error_ = reader_->error();
     if (read_error_.empty()) read_error_ = prefetch.error();
+  }
+
+  void runSerial(Prefetcher* prefetch, Progress* progress) {
+    Prefetcher::Item item;
+    long good = 0;
+    while (prefetch->next(&item)) {
+      if (args_.max_frames >= 0 && good >= args_.max_frames) break;
+      if (beforeStart(item)) continue;
+      FrameJob job;
+      if (frontStage(item, &job)) ++good;
+      backStage(&job);
+      progress->update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
+    }
+  }
+
+  // The front-end of frame k runs on this thread while the back-end works on frame k-1 on
+  // another, as the two nodelets do: on two cores the pipeline's rate is that of its slower half.
+  void runPipelined(Prefetcher* prefetch, Progress* progress) {
+    std::mutex m;
+    std::condition_variable cv;
+    std::deque<FrameJob> queue;
+    bool done = false;
+    const std::size_t depth = static_cast<std::size_t>(std::max(1, gyro_bias_.lagFrames()));
+    std::thread back([&] {
+      while (true) {
+        FrameJob job;
+        {
+          std::unique_lock<std::mutex> lock(m);
+          cv.wait(lock, [&] { return !queue.empty() || done; });
+          if (queue.empty()) return;
+          job = std::move(queue.front());
+          queue.pop_front();
+        }
+        cv.notify_all();
+        backStage(&job);
+        progress->update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
+      }
+    });
+    Prefetcher::Item item;
+    long good = 0;
+    while (prefetch->next(&item)) {
+      if (args_.max_frames >= 0 && good >= args_.max_frames) break;
+      if (beforeStart(item)) continue;
+      FrameJob job;
+      if (frontStage(item, &job)) ++good;
+      std::unique_lock<std::mutex> lock(m);
+      cv.wait(lock, [&] { return queue.size() < depth; });
+      queue.push_back(std::move(job));
+      cv.notify_all();
+    }
+    {
+      std::lock_guard<std::mutex> lock(m);
+      done = true;
+    }
+    cv.notify_all();
+    back.join();
   }
 
   // Prints the summary; the exit code: 0 ok, 1 the input could not be read to its end, 3 no pose.
@@ -355,19 +413,42 @@ class OfflineRun {
   // Every warning counts; the first ones are printed, then one in 100 (a long run stays readable).
   // always: a line that must never be thinned out (a divergence).
   void warn(const std::string& w, bool always = false) {
+    std::lock_guard<std::mutex> lock(warn_mutex_);
     if (always || warnings_printed_ < 20 || warnings_printed_ % 100 == 0)
       std::fprintf(stderr, "\nwarning: %s\n", w.c_str());
     ++warnings_printed_;
   }
 
-  void feedImu(const ImuSample& s) {
-    frontend_->addImu(s);
+  // One image's way through the runner: the front-end half fills it, the back-end half takes it on.
+  struct FrameJob {
+    bool bad = false;          // refused before the front-end (unreadable, not a positive time)
+    std::string bad_warning;
+    bool have_frame = false;
+    FeatureFrame frame;
+    FrameTiming ft;
+  };
+
+  void feedFrontendImuUpTo(double t) {
+    // The front-end integrates the gyro between its frame times only: IMU up to t and one after.
+    while (next_imu_fe_ < imu_.size() && imu_[next_imu_fe_].t_s <= t) frontend_->addImu(imu_[next_imu_fe_++]);
+    if (next_imu_fe_ < imu_.size() && (next_imu_fe_ == 0 || imu_[next_imu_fe_ - 1].t_s < t))
+      frontend_->addImu(imu_[next_imu_fe_++]);
+  }
+
+  void feedEstimatorImu(const ImuSample& s) {
     std::string w;
     const auto t0 = Clock::now();
     if (!estimator_->addImu(s, &w)) ++imu_refused_;
     imu_backend_ms_ += msSince(t0);
     if (!w.empty()) warn("IMU " + w);
     ++imu_fed_;
+  }
+
+  // IMU up to t, then the first sample after t: the IMU covers the image time.
+  void feedEstimatorImuUpTo(double t) {
+    while (next_imu_ < imu_.size() && imu_[next_imu_].t_s <= t) feedEstimatorImu(imu_[next_imu_++]);
+    if (next_imu_ < imu_.size() && (next_imu_ == 0 || imu_[next_imu_ - 1].t_s < t))
+      feedEstimatorImu(imu_[next_imu_++]);
   }
 
   // --start-s: true for an image before the start; at the first image after it, the IMU before it
@@ -381,52 +462,61 @@ class OfflineRun {
     }
     const std::size_t imu_before = next_imu_;
     while (next_imu_ < imu_.size() && imu_[next_imu_].t_s < item.t_s + cfg_.timeshift_cam_imu_s) ++next_imu_;
+    next_imu_fe_ = next_imu_;
     std::printf("start: %.3f s into the input (t = %.3f s): %zu images and %zu IMU samples before it skipped\n",
                 args_.start_s, item.t_s, skipped_images_, next_imu_ - imu_before);
     started_ = true;
     return false;
   }
 
-  // IMU up to t, then the first sample after t: the IMU covers the image time.
-  void feedImuUpTo(double t) {
-    while (next_imu_ < imu_.size() && imu_[next_imu_].t_s <= t) feedImu(imu_[next_imu_++]);
-    if (next_imu_ < imu_.size() && (next_imu_ == 0 || imu_[next_imu_ - 1].t_s < t)) feedImu(imu_[next_imu_++]);
-  }
-
-  void processImage(const Prefetcher::Item& item) {
+  // Front-end half (the front-end thread when pipelined). False for an image refused before it.
+  bool frontStage(const Prefetcher::Item& item, FrameJob* job) {
     if (item.gray.empty()) {
-      ++frames_bad_;
-      warn(item.warning);
-      return;
+      job->bad = true;
+      job->bad_warning = item.warning;
+      return false;
     }
     const double t = item.t_s + cfg_.timeshift_cam_imu_s;
     if (!(t > 0.0)) {
+      job->bad = true;
+      job->bad_warning = "image stamp " + std::to_string(item.t_s) + " + timeshift_cam_imu is not a positive time: dropped";
+      return false;
+    }
+    job->ft.t_s = t;
+    feedFrontendImuUpTo(t);
+    frontend_->setGyroBias(biasForFrame(t));
+    std::string warning;
+    const auto t0 = Clock::now();
+    job->have_frame = frontend_->process(item.gray, t, &job->frame, &warning);
+    job->ft.frontend_ms = msSince(t0);
+    if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
+    if (job->have_frame) {
+      job->ft.fe = job->frame.timings;
+      job->ft.features = static_cast<int>(job->frame.features.size());
+      job->ft.max_displacement_px = job->frame.max_displacement_px;
+    }
+    return true;
+  }
+
+  // Back-end half (the back-end thread when pipelined), in frame order.
+  void backStage(FrameJob* job) {
+    if (job->bad) {
       ++frames_bad_;
-      warn("image stamp " + std::to_string(item.t_s) + " + timeshift_cam_imu is not a positive time: dropped");
+      warn(job->bad_warning);
       return;
     }
+    FrameTiming& ft = job->ft;
+    const double t = ft.t_s;
     if (frames_ == 0) first_t_ = t;
     // A frame taken after its stamp (t_d > 0) needs the IMU up to stamp + t_d.
-    feedImuUpTo(t + std::max(0.0, last_initialized_.time_offset_s));
-
-    FrameTiming ft;
-    ft.t_s = t;
-    FeatureFrame frame;
-    std::string warning;
-    frontend_->setGyroBias(gyro_bias_.biasForFrame(t));
-    auto t0 = Clock::now();
-    const bool have_frame = frontend_->process(item.gray, t, &frame, &warning);
-    ft.frontend_ms = msSince(t0);
-    if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
+    feedEstimatorImuUpTo(t + std::max(0.0, last_initialized_.time_offset_s));
     ft.backend_ms = imu_backend_ms_;
     imu_backend_ms_ = 0.0;
-    if (have_frame) {
-      ft.fe = frame.timings;
-      ft.features = static_cast<int>(frame.features.size());
-      ft.max_displacement_px = frame.max_displacement_px;
+    if (job->have_frame) {
       EstimatorOutput out;
-      t0 = Clock::now();
-      const bool ok = estimator_->addFeatures(frame, &out, &warning);
+      std::string warning;
+      const auto t0 = Clock::now();
+      const bool ok = estimator_->addFeatures(job->frame, &out, &warning);
       ft.backend_ms += msSince(t0);
       if (!warning.empty()) warn("filter at " + std::to_string(t) + ": " + warning);
       // A refused frame of a diverged filter comes back with !ok: handled like any diverged output.
@@ -440,6 +530,26 @@ class OfflineRun {
     be_ms_.push_back(ft.backend_ms);
     ++frames_;
     last_t_ = t;
+    frameDone();
+  }
+
+  // The bias the front-end uses for the frame at t: the back-end's estimate of the frame
+  // lag_frames before it (core/frontend/gyro_bias_feedback.h). Pipelined, the front-end may be
+  // ahead of the back-end by fewer frames than that, so it waits until that frame is through: the
+  // bias, and so the run, is the serial run's.
+  Vec3 biasForFrame(double t) {
+    std::unique_lock<std::mutex> lock(bias_mutex_);
+    const long need = front_frames_ - gyro_bias_.lagFrames() + 1;
+    bias_cv_.wait(lock, [&] { return back_frames_ >= need; });
+    ++front_frames_;
+    return gyro_bias_.biasForFrame(t);
+  }
+  void frameDone() {
+    {
+      std::lock_guard<std::mutex> lock(bias_mutex_);
+      ++back_frames_;
+    }
+    bias_cv_.notify_all();
   }
 
   void handleOutput(const EstimatorOutput& out, FrameTiming* ft) {
@@ -461,6 +571,7 @@ class OfflineRun {
       last_initialized_ = out;
       // The front-end's rotation prediction (KLT seeds, gyro-steered ORB) uses the estimated bias,
       // with the nodelets' lag (core/frontend/gyro_bias_feedback.h).
+      std::lock_guard<std::mutex> lock(bias_mutex_);
       gyro_bias_.addEstimate(out.frame_t_s, out.state.bg_rad_s);
     }
     if (out.initialized) traj_.write(out.state, out.P_imu);
@@ -485,11 +596,15 @@ class OfflineRun {
   std::size_t skipped_images_ = 0;
   ImuStreamCheck check_;
   std::vector<ImuSample> imu_;
+  std::size_t next_imu_fe_ = 0;  // the front-end's IMU cursor (next_imu_: the estimator's)
   std::size_t next_imu_ = 0, imu_fed_ = 0, imu_refused_ = 0, frames_ = 0, frames_bad_ = 0, resets_ = 0;
   std::size_t frames_degraded_ = 0;  // frames the health monitor marked kDegraded (symptom, no reset)
   std::size_t warnings_printed_ = 0;
   double first_t_ = 0.0, last_t_ = 0.0, init_t_ = -1.0, imu_backend_ms_ = 0.0, wall_s_ = 0.0;
   GyroBiasFeedback gyro_bias_;
+  std::mutex bias_mutex_, warn_mutex_;
+  std::condition_variable bias_cv_;
+  long front_frames_ = 0, back_frames_ = 0;  // frames through biasForFrame / through the back-end
   EstimatorOutput last_initialized_;  // the last initialized output: t_d, calibration write-back
   std::vector<double> fe_ms_, be_ms_;
   Clock::time_point run_start_;

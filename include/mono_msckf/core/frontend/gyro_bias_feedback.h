@@ -30,6 +30,7 @@ class GyroBiasFeedback {
   // Both calls detect a timeline that went back by themselves.
   void restart();
   std::size_t estimatesUsed() const { return used_; }
+  int lagFrames() const { return lag_frames_; }
 
  private:
   int lag_frames_;
