@@ -178,7 +178,8 @@ estimator:
   dynamic_min_tracks: 20             # tracks shared by that pair at least [count]
   dynamic_max_scale_rel_std: 0.15    # relative std of the metric scale at most (weak excitation: refused) [1]
   dynamic_max_reproj_rms_px: 2.0     # rms reprojection error of the window after optimization at most [px]
-  dynamic_retry_s: 0.5               # data time between two dynamic attempts (each costs ~0.5 s of CPU) [s]
+  dynamic_retry_s: 0.5               # data time between two dynamic attempts (each ~20-70 ms of CPU) [s]
+  dynamic_keep_window: true          # the initializer's keyframes become the first clones, their tracks go on [bool]
 
 # --- ROS adapters (nodelets only; all optional, defaults shown) --------------------------------------
 ros:

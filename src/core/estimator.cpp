@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <sstream>
+#include <unordered_set>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
@@ -168,8 +169,10 @@ struct Estimator::Impl {
   bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   bool tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why);
   bool tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out);
+  // window (a start from motion that keeps its keyframes): they become the first clones.
   void startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, InitMethod method,
-                    const std::string& message, EstimatorOutput* out);
+                    const std::string& message, EstimatorOutput* out, const DynamicInitResult* window = nullptr);
+  void addWindowClones(const DynamicInitResult& r, const FeatureFrame& f);
   void updateWithTracks(EstimatorOutput* out);
   void augmentAtImageTime();
   bool keepTimeOffsetPlausible(std::string* warning);
@@ -213,8 +216,9 @@ struct Estimator::Impl {
 };
 
 void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, InitMethod method,
-                                   const std::string& message, EstimatorOutput* out) {
+                                   const std::string& message, EstimatorOutput* out, const DynamicInitResult* window) {
   startFilter(x, P);
+  if (window && window->P_window.rows() > 15) addWindowClones(*window, f);
   augmentAtImageTime();
   features.addFrame(next_clone_id, f);
   ++next_clone_id;
@@ -224,6 +228,43 @@ void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, con
   out->health = Health::kOk;
   out->health_message = message;
   fillOutput(out);
+}
+
+void Estimator::Impl::addWindowClones(const DynamicInitResult& r, const FeatureFrame& f) {
+  const int n_old = static_cast<int>(r.window_states.size()) - 1;
+  const int w = 6 * n_old;
+  if (n_old < 1 || r.P_window.rows() != 15 + w || r.P_window.cols() != 15 + w) return;
+  // The covariance: the filter's (IMU block from the window, calibration priors) beside the
+  // window's clone blocks and their correlation with the IMU state.
+  const int c0 = state.cloneStart();
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(c0 + w, c0 + w);
+  P.topLeftCorner(c0, c0) = state.P;
+  P.block(0, c0, 15, w) = r.P_window.topRightCorner(15, w);
+  P.block(c0, 0, w, 15) = r.P_window.bottomLeftCorner(w, 15);
+  P.bottomRightCorner(w, w) = r.P_window.bottomRightCorner(w, w);
+  state.P = P;
+  // The tracks seen in f go on: their keyframe observations join the feature map at the clones
+  // (the window's covariance left their information out). The others are spent.
+  std::unordered_set<std::uint64_t> live;
+  for (const FeatureObservation& o : f.features) live.insert(o.id);
+  for (int k = 0; k < n_old; ++k) {
+    const ImuState& x = r.window_states[k];
+    Clone c;
+    c.id = next_clone_id++;
+    c.t_s = x.t_s;
+    c.q_w_b = c.q_w_b_fej = x.q_w_b;
+    c.p_b_in_w = c.p_b_in_w_fej = x.p_b_in_w;
+    state.clones.push_back(c);
+    FeatureFrame seen;
+    seen.t_s = x.t_s;
+    for (const FeatureFrame& kf : dynamic_window) {
+      if (kf.t_s != x.t_s) continue;
+      for (const FeatureObservation& o : kf.features)
+        if (live.count(o.id)) seen.features.push_back(o);
+      break;
+    }
+    features.addFrame(c.id, seen);
+  }
 }
 
 bool Estimator::Impl::tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why) {
@@ -270,7 +311,8 @@ bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out
   os << "initialized from motion over " << span << " s: " << r.keyframes << " keyframes, " << r.landmarks
      << " landmarks, scale std " << 100.0 * r.scale_rel_std << " %, reprojection rms " << r.reproj_rms_px
      << " px, gyro bias " << r.state.bg_rad_s.transpose() << " rad/s, speed " << r.state.v_b_in_w.norm() << " m/s";
-  startAtFrame(f, r.state, r.P, InitMethod::kMotion, os.str(), out);
+  if (r.P_window.rows() > 15) os << "; " << r.window_states.size() - 1 << " keyframes kept as clones";
+  startAtFrame(f, r.state, r.P, InitMethod::kMotion, os.str(), out, &r);
   out->init_window = r.window_states;
   return true;
 }

@@ -168,7 +168,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  init_mode: " << toString(init_mode) << "  dynamic: window_s " << dynamic_init.window_duration_s
      << " min_window_s " << dynamic_init.min_window_s << " min_parallax_deg " << dynamic_init.min_parallax_deg
      << " min_tracks " << dynamic_init.min_tracks << " max_scale_rel_std " << dynamic_init.max_scale_rel_std
-     << " max_reproj_rms_px " << dynamic_init.max_reproj_rms_px << " retry_s " << dynamic_retry_s << "\n";
+     << " max_reproj_rms_px " << dynamic_init.max_reproj_rms_px << " retry_s " << dynamic_retry_s
+     << " keep_window " << (dynamic_init.keep_window ? "true" : "false") << "\n";
 }
 
 }  // namespace mono_msckf

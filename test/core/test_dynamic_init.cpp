@@ -144,6 +144,8 @@ struct Outcome {
   double bg_err = 0.0;         // rad/s
   double ba_err = 0.0;         // m/s^2
   double nees = 0.0;           // roll, pitch, velocity, gyro bias, accelerometer bias (11 dof)
+  double window_nees = 0.0;    // the kept keyframes' poses (keep_window), gauge at the last one
+  int window_dof = 0;
 };
 
 // Runs the initializer on the frames of [t_end - window, t_end] and compares with the truth,
@@ -185,6 +187,22 @@ Outcome runAt(const SimData& d, double t_end, const DynamicInitOptions& opt) {
     for (int j = 0; j < 11; ++j) P(i, j) = o.r.P(idx[i], idx[j]);
   }
   o.nees = e.dot(P.ldlt().solve(e));
+  // Kept keyframes: their pose errors in the estimate's world (yaw and origin are the last
+  // keyframe's: the gauge), against the joint covariance's clone block.
+  const int n_old = static_cast<int>(o.r.window_states.size()) - 1;
+  if (o.r.P_window.rows() == 15 + 6 * n_old && n_old > 0) {
+    Eigen::VectorXd ew(6 * n_old);
+    const ImuState& last = o.r.window_states.back();
+    for (int k = 0; k < n_old; ++k) {
+      const ImuState& xk = o.r.window_states[k];
+      const ImuState tk = truthAt(d, xk.t_s);
+      ew.segment<3>(6 * k) = logSO3(xk.q_w_b.toRotationMatrix() * (Rz * tk.q_w_b.toRotationMatrix()).transpose());
+      ew.segment<3>(6 * k + 3) = xk.p_b_in_w - (last.p_b_in_w + Rz * (tk.p_b_in_w - truth.p_b_in_w));
+    }
+    const Eigen::MatrixXd Pw = o.r.P_window.bottomRightCorner(6 * n_old, 6 * n_old);
+    o.window_nees = ew.dot(Pw.ldlt().solve(ew));
+    o.window_dof = 6 * n_old;
+  }
   return o;
 }
 
@@ -196,7 +214,8 @@ TEST(DynamicInit, FlyingStartsSeveralTimesAndSeeds) {
   // N(0, 0.05^2) per axis. In 1.5 s it trades against tilt (0.1 m/s^2 ~ 0.6 deg).
   opt.ba_prior_std_m_s2 = 0.05;
   int tried = 0, succeeded = 0;
-  double worst_scale = 0, worst_grav = 0, worst_vel = 0, worst_bg = 0, nees_sum = 0;
+  double worst_scale = 0, worst_grav = 0, worst_vel = 0, worst_bg = 0, nees_sum = 0, wnees_sum = 0;
+  int wdof_sum = 0;
   std::vector<double> bg_errs;
   for (std::uint32_t seed : {1u, 2u, 3u}) {
     FeatureSimOptions so;
@@ -222,6 +241,12 @@ TEST(DynamicInit, FlyingStartsSeveralTimesAndSeeds) {
       worst_vel = std::max(worst_vel, o.vel_err);
       worst_bg = std::max(worst_bg, o.bg_err);
       nees_sum += o.nees;
+      wnees_sum += o.window_nees;
+      wdof_sum += o.window_dof;
+      EXPECT_TRUE(o.r.P_window.allFinite());
+      EXPECT_EQ(o.r.P_window.rows(), 15 + 6 * (static_cast<int>(o.r.window_states.size()) - 1));
+      if (o.r.P_window.rows() > 0)
+        EXPECT_LT((o.r.P_window.topLeftCorner<15, 15>() - o.r.P).norm(), 1e-12 * o.r.P.norm());
       EXPECT_LT(o.scale_err, 0.05);
       EXPECT_LT(o.grav_err_deg, 1.0);
       EXPECT_LT(o.vel_err, 0.1);
@@ -241,6 +266,11 @@ TEST(DynamicInit, FlyingStartsSeveralTimesAndSeeds) {
   // Consistent (not overconfident) and not uselessly inflated: 11 dof.
   EXPECT_LT(mean_nees, 2.0 * 11);
   EXPECT_GT(mean_nees, 11.0 / 8.0);
+  // The kept keyframes' poses alike (6 dof each; the covariance is inflated as the state's).
+  const double wnees_per_dof = wnees_sum / std::max(1, wdof_sum);
+  std::printf("kept keyframes: NEES %.2f per dof over %d dof\n", wnees_per_dof, wdof_sum);
+  EXPECT_LT(wnees_per_dof, 2.0);
+  EXPECT_GT(wnees_per_dof, 1.0 / 8.0);
 }
 
 namespace {

@@ -35,6 +35,7 @@ struct Track {
   double init_after_s = -1.0;   // data time from the first frame to the initialization
   double rms_err_m = 0.0;       // position error over the tracked span, aligned at the init frame
   double final_yaw_err_deg = 0.0;
+  double nees5 = 0.0;           // mean NEES of roll, pitch and velocity (5 dof) over the span
   int poses = 0;
   bool diverged = false;
   std::string message;
@@ -58,6 +59,37 @@ double rmsAligned(const std::vector<ImuState>& est, const std::vector<ImuState>&
   return std::sqrt(s / est.size());
 }
 
+// Mean NEES of roll, pitch and velocity (yaw and position are the gauge: the estimate's world is
+// turned onto the truth's by the yaw difference at the first pose, covariance included).
+double meanNees5(const std::vector<ImuState>& est, const std::vector<Mat15>& P, const std::vector<ImuState>& truth) {
+  if (est.empty()) return 0.0;
+  auto yawOf = [](const Quaternion& q) {
+    const Mat3 R = q.toRotationMatrix();
+    return std::atan2(R(1, 0), R(0, 0));
+  };
+  const double dyaw = yawOf(truth.front().q_w_b) - yawOf(est.front().q_w_b);
+  const Mat3 Rz = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+  Eigen::Matrix<double, 6, 6> T = Eigen::Matrix<double, 6, 6>::Zero();
+  T.topLeftCorner<3, 3>() = Rz;
+  T.bottomRightCorner<3, 3>() = Rz;
+  const int idx[5] = {0, 1, 3, 4, 5};
+  double sum = 0.0;
+  for (std::size_t k = 0; k < est.size(); ++k) {
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = logSO3(truth[k].q_w_b.toRotationMatrix() * (Rz * est[k].q_w_b.toRotationMatrix()).transpose());
+    e.tail<3>() = truth[k].v_b_in_w - Rz * est[k].v_b_in_w;
+    const Eigen::Matrix<double, 6, 6> Pr = T * P[k].topLeftCorner<6, 6>() * T.transpose();
+    Eigen::Matrix<double, 5, 5> S;
+    Eigen::Matrix<double, 5, 1> r;
+    for (int a = 0; a < 5; ++a) {
+      r(a) = e(idx[a]);
+      for (int b = 0; b < 5; ++b) S(a, b) = Pr(idx[a], idx[b]);
+    }
+    sum += r.dot(S.ldlt().solve(r));
+  }
+  return sum / static_cast<double>(est.size());
+}
+
 // Feeds the sequence from t_start (IMU from 50 ms before, and one sample past each frame so that
 // the frame is processed at once) for span_s of data after initialization.
 Track run(const SimData& d, const EstimatorOptions& eo, double t_start, double span_s) {
@@ -67,6 +99,7 @@ Track run(const SimData& d, const EstimatorOptions& eo, double t_start, double s
   std::size_t i = 0;
   while (i < d.imu.size() && d.imu[i].t_s < t_start - 0.05) ++i;
   std::vector<ImuState> e, g;
+  std::vector<Mat15> P;
   double t_init = -1.0, first_frame = -1.0;
   for (std::size_t f = 0; f < d.frames.size(); ++f) {
     const FeatureFrame& fr = d.frames[f];
@@ -90,10 +123,12 @@ Track run(const SimData& d, const EstimatorOptions& eo, double t_start, double s
     if (out.initialized && out.frame_processed) {
       e.push_back(out.state);
       g.push_back(d.frame_truth[f]);
+      P.push_back(out.P_imu);
     }
   }
   tr.poses = static_cast<int>(e.size());
   tr.rms_err_m = rmsAligned(e, g);
+  tr.nees5 = meanNees5(e, P, g);
   return tr;
 }
 
@@ -127,7 +162,7 @@ double truthStartedRms(const SimData& d, const EstimatorOptions& eo, double t_in
 TEST(EstimatorFlyingStart, InitializesFromMotionAndTracks) {
   const double span_s = 8.0;
   int tried = 0, started = 0;
-  double worst_delay = 0.0, ratio_sum = 0.0, rms_sum = 0.0, truth_sum = 0.0;
+  double worst_delay = 0.0, ratio_sum = 0.0, rms_sum = 0.0, truth_sum = 0.0, nees_sum = 0.0;
   for (std::uint32_t seed : {1u, 2u, 3u}) {
     const FeatureSimOptions so = livelyFlight(seed);
     const SimData d = simulate(so);
@@ -146,8 +181,10 @@ TEST(EstimatorFlyingStart, InitializesFromMotionAndTracks) {
       const double rms_truth = truthStartedRms(d, eo, t_init, span_s);
       const double ratio = tr.rms_err_m / std::max(rms_truth, 1e-3);
       std::printf("[flying start] seed %u from %.1f s: initialized after %.2f s of data; %d poses, RMS %.3f m "
-                  "(truth-started %.3f m, ratio %.2f)\n  %s\n",
-                  seed, t_start, tr.init_after_s, tr.poses, tr.rms_err_m, rms_truth, ratio, tr.message.c_str());
+                  "(truth-started %.3f m, ratio %.2f), NEES roll/pitch/velocity %.2f (5 dof)\n  %s\n",
+                  seed, t_start, tr.init_after_s, tr.poses, tr.rms_err_m, rms_truth, ratio, tr.nees5,
+                  tr.message.c_str());
+      nees_sum += tr.nees5;
       worst_delay = std::max(worst_delay, tr.init_after_s);
       ratio_sum += ratio;
       rms_sum += tr.rms_err_m;
@@ -157,12 +194,19 @@ TEST(EstimatorFlyingStart, InitializesFromMotionAndTracks) {
     }
   }
   std::printf("[flying start] %d/%d started, worst delay %.2f s, mean RMS %.3f m vs truth-started %.3f m "
-              "(mean ratio %.2f)\n",
+              "(mean ratio %.2f), mean NEES roll/pitch/velocity %.2f (5 dof)\n",
               started, tried, worst_delay, rms_sum / std::max(started, 1), truth_sum / std::max(started, 1),
-              ratio_sum / std::max(started, 1));
+              ratio_sum / std::max(started, 1), nees_sum / std::max(started, 1));
   EXPECT_EQ(started, tried);
-  // Issue 10 target: the run after a dynamic start within 1.5x of one started from the truth.
-  EXPECT_LT(ratio_sum / std::max(started, 1), 1.5);
+  // Issue 10 target: the run after a dynamic start within 1.5x of one started from the truth. It
+  // does better than 1.0: the kept keyframes are clones with their tracks from the first frame
+  // (1.08 when only the last frame's state was handed over), the truth start has no clones yet.
+  EXPECT_LT(ratio_sum / std::max(started, 1), 1.0);
+  // And consistent: roll, pitch and velocity errors within their covariance (5 dof), the kept
+  // keyframes' observations counted once (init/window_optimizer.h).
+  const double nees = nees_sum / std::max(started, 1);
+  EXPECT_LT(nees, 2.0 * 5);
+  EXPECT_GT(nees, 5.0 / 4.0);
 }
 
 TEST(EstimatorFlyingStart, StaticModeWaitsAndSaysSo) {

@@ -80,16 +80,17 @@ std::vector<FeatureFrame> DynamicInitializer::selectKeyframes(const std::vector<
   return kfs;
 }
 
-Mat15 DynamicInitializer::handoverCovariance(const Mat15& P_window) const {
+Eigen::MatrixXd DynamicInitializer::handoverCovariance(const Eigen::MatrixXd& P_window) const {
   // The window's marginal is optimistic (linearized, SfM and time-sync errors unmodelled):
-  // inflate it, then add floors so that 1-2 s of data never claims more than that.
-  Mat15 P = opt_.covariance_inflation * P_window;
+  // inflate it, then add floors so that 1-2 s of data never claims more than that. Both keep a
+  // joint covariance positive semidefinite.
+  Eigen::MatrixXd P = opt_.covariance_inflation * P_window;
   Vec15 floor_var = Vec15::Zero();
   floor_var.segment<2>(kErrTheta).setConstant(opt_.min_roll_pitch_std_rad * opt_.min_roll_pitch_std_rad);
   floor_var.segment<3>(kErrVel).setConstant(opt_.min_vel_std_m_s * opt_.min_vel_std_m_s);
   floor_var.segment<3>(kErrBg).setConstant(opt_.min_bg_std_rad_s * opt_.min_bg_std_rad_s);
   floor_var.segment<3>(kErrBa).setConstant(opt_.min_ba_std_m_s2 * opt_.min_ba_std_m_s2);
-  P.diagonal() += floor_var;
+  P.diagonal().head<15>() += floor_var;
   return 0.5 * (P + P.transpose());
 }
 
@@ -206,6 +207,7 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   wo.gauge_pos_std_m = opt_.position_std_m;
   wo.bg_prior_std_rad_s = opt_.bg_prior_std_rad_s;
   wo.ba_prior_std_m_s2 = opt_.ba_prior_std_m_s2;
+  wo.window_covariance = opt_.keep_window;
   init::WindowOptimizerResult wr;
   t_stage = Clock::now();
   const bool window_ok = init::optimizeWindow(ex_, pre, wo, &states, &lms, &wr, w);
@@ -231,7 +233,12 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   // 6. Handover.
   out->window_states = states;
   out->state = states.back();
-  out->P = handoverCovariance(wr.P_last);
+  if (opt_.keep_window) {
+    out->P_window = handoverCovariance(wr.P_window);
+    out->P = out->P_window.topLeftCorner<15, 15>();
+  } else {
+    out->P = handoverCovariance(wr.P_last);
+  }
   w->clear();
   return true;
 }

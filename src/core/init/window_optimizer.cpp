@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -233,26 +234,49 @@ bool optimizeWindow(const Extrinsics& ex, const std::vector<ImuPreintegration>& 
   out->lm = solveLm(&problem, lo);
   problem.reprojStats(&out->reproj_rms_px, &out->reproj_max_px, &out->observations);
   out->imu_chi2_per_dof = problem.imuChi2PerDof();
-  // Information at the solution; the last keyframe's block of its inverse.
-  const int n = problem.dim();
+  const int n_kf = static_cast<int>(states->size());
+  const int cl = 15 * (n_kf - 1);
+  // Rows and columns of the pose-state block wanted: the last keyframe's 15, then (window
+  // covariance) dtheta and dp of every other keyframe.
+  std::vector<int> want;
+  for (int i = 0; i < 15; ++i) want.push_back(cl + i);
+  if (opt.window_covariance)
+    for (int k = 0; k + 1 < n_kf; ++k)
+      for (int off : {kErrTheta, kErrPos})
+        for (int i = 0; i < 3; ++i) want.push_back(15 * k + off + i);
+  // The landmarks whose information the covariance carries: all, or (window covariance) those the
+  // filter will not see again.
+  std::vector<SfmLandmark> kept;
+  if (opt.window_covariance) {
+    for (const SfmLandmark& l : *landmarks) {
+      bool in_last = l.anchor == n_kf - 1;
+      for (const auto& ob : l.obs) in_last = in_last || ob.first == n_kf - 1;
+      if (!in_last) kept.push_back(l);
+    }
+  }
+  std::vector<ImuState> x = *states;
+  WindowProblem info_problem(ex, pre, opt, &x, opt.window_covariance ? &kept : landmarks);
+  const int n = info_problem.dim();
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-  problem.linearize(&H, &g);
-  // Landmarks eliminated (Schur), then the pose-state block inverted: its last 15 rows and
-  // columns are the marginal covariance of the last keyframe.
-  const Eigen::MatrixXd S = schurReduce(H, problem.diagonalTail());
+  info_problem.linearize(&H, &g);
+  // Landmarks eliminated (Schur), then the wanted columns of the pose-state block's inverse.
+  const Eigen::MatrixXd S = schurReduce(H, info_problem.diagonalTail());
   Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
-  const int cl = 15 * (static_cast<int>(states->size()) - 1);
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(S.rows(), 15);
-  E.middleRows(cl, 15).setIdentity();
+  const int w = static_cast<int>(want.size());
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(S.rows(), w);
+  for (int j = 0; j < w; ++j) E(want[j], j) = 1.0;
   const Eigen::MatrixXd X = ldlt.solve(E);
   if (ldlt.info() != Eigen::Success || !X.allFinite()) {
     if (why) *why = "dynamic init: window information not invertible";
     return false;
   }
-  const Mat15 P = X.middleRows(cl, 15);
-  out->P_last = 0.5 * (P + P.transpose());
-  const Eigen::SelfAdjointEigenSolver<Mat15> es(out->P_last);
+  Eigen::MatrixXd P(w, w);
+  for (int i = 0; i < w; ++i) P.row(i) = X.row(want[i]);
+  P = 0.5 * (P + P.transpose());
+  out->P_last = P.topLeftCorner<15, 15>();
+  if (opt.window_covariance) out->P_window = P;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P);
   if (es.eigenvalues().minCoeff() <= 0.0) {
     if (why) *why = "dynamic init: window covariance not positive definite";
     return false;

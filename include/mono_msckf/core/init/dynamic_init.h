@@ -60,6 +60,10 @@ struct DynamicInitOptions {
   double min_vel_std_m_s = 0.02;
   double min_bg_std_rad_s = 5e-4;
   double min_ba_std_m_s2 = 0.02;
+  // Keep the keyframes: the handover also carries their poses and the joint covariance
+  // (DynamicInitResult::P_window), so the filter starts with them as clones and goes on with the
+  // tracks seen at the last keyframe from their first window observation.
+  bool keep_window = true;
 
   // Empty when valid, otherwise names the offending field.
   std::string validate() const;
@@ -69,6 +73,10 @@ struct DynamicInitResult {
   ImuState state;                       // at the last frame of the window
   Mat15 P = Mat15::Zero();              // [dtheta (world), dv, dp, dbg, dba]
   std::vector<ImuState> window_states;  // per keyframe, same world frame (last one == state)
+  // keep_window: the joint covariance of [state (15, as P) | dtheta, dp of window_states 0..n-2],
+  // inflated and floored as P; its information leaves out the tracks seen at the last keyframe
+  // (window_optimizer.h), whose window observations the filter then uses. Empty otherwise.
+  Eigen::MatrixXd P_window;
   double scale = 0.0;                   // metres per SfM unit (linear alignment)
   double scale_rel_std = 0.0;
   Vec3 gravity_before_alignment = Vec3::Zero();  // unconstrained estimate, SfM frame (m/s^2)
@@ -103,7 +111,9 @@ class DynamicInitializer {
 
  private:
   std::vector<FeatureFrame> selectKeyframes(const std::vector<FeatureFrame>& window) const;
-  Mat15 handoverCovariance(const Mat15& P_window) const;
+  // Inflation and floors on the window's marginal (the first 15 rows and columns: the state at the
+  // last frame); any further rows (kept keyframes) are inflated alike.
+  Eigen::MatrixXd handoverCovariance(const Eigen::MatrixXd& P_window) const;
 
   DynamicInitOptions opt_;
   Extrinsics ex_;

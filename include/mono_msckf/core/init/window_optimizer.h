@@ -32,6 +32,9 @@ struct WindowOptimizerOptions {
   double gauge_pos_std_m = 1e-4;      // position of the last keyframe (the origin)
   double bg_prior_std_rad_s = 0.01;   // around zero, first keyframe
   double ba_prior_std_m_s2 = 0.1;
+  // Also the joint covariance of the window (P_window below), for a handover that keeps the
+  // keyframes as filter clones.
+  bool window_covariance = false;
 };
 
 struct WindowOptimizerResult {
@@ -41,6 +44,12 @@ struct WindowOptimizerResult {
   int observations = 0;
   double imu_chi2_per_dof = 0.0;   // whitened pre-integration residuals (15 per interval)
   Mat15 P_last = Mat15::Zero();
+  // With window_covariance: the joint covariance of [last keyframe's state (15) | dtheta, dp of
+  // keyframes 0..n-2 (6 each)], from the information of the IMU factors, the priors and the
+  // landmarks NOT seen in the last keyframe. The tracks seen there go on in the filter, which will
+  // use their window observations at these clones: left out here, each observation counts once.
+  // P_last is then its top-left block.
+  Eigen::MatrixXd P_window;
 };
 
 // The residual of one pre-integration factor (15: [rotation, velocity, position, dbg, dba]).
