@@ -269,6 +269,15 @@ std::vector<ImuSample> cleanImu(const std::vector<ImuSample>& raw, ImuStreamChec
 
 class OfflineRun {
  public:
+  // One image's way through the runner: the front-end half fills it, the back-end half takes it on.
+  struct FrameJob {
+    bool bad = false;          // refused before the front-end (unreadable, not a positive time)
+    std::string bad_warning;
+    bool have_frame = false;
+    FeatureFrame frame;
+    FrameTiming ft;
+  };
+
   OfflineRun(const Args& args, const PipelineConfig& cfg) : args_(args), cfg_(cfg) {}
 
   // Opens the input and the outputs; false (message printed) if one cannot be.
@@ -300,7 +309,8 @@ class OfflineRun {
     if (read_error_.empty()) read_error_ = prefetch.error();
   }
 
-  void runSerial(Prefetcher* prefetch, Progress* progress) {
+  // The front-end half over the input, each image's job handed on in order.
+  void frontLoop(Prefetcher* prefetch, const std::function<void(FrameJob&&)>& hand_on) {
     Prefetcher::Item item;
     long good = 0;
     while (prefetch->next(&item)) {
@@ -308,9 +318,15 @@ class OfflineRun {
       if (beforeStart(item)) continue;
       FrameJob job;
       if (frontStage(item, &job)) ++good;
+      hand_on(std::move(job));
+    }
+  }
+
+  void runSerial(Prefetcher* prefetch, Progress* progress) {
+    frontLoop(prefetch, [&](FrameJob&& job) {
       backStage(&job);
       progress->update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
-    }
+    });
   }
 
   // The front-end of frame k runs on this thread while the back-end works on frame k-1 on
@@ -336,18 +352,12 @@ class OfflineRun {
         progress->update(frames_, last_t_ - first_t_, msSince(run_start_) * 1e-3);
       }
     });
-    Prefetcher::Item item;
-    long good = 0;
-    while (prefetch->next(&item)) {
-      if (args_.max_frames >= 0 && good >= args_.max_frames) break;
-      if (beforeStart(item)) continue;
-      FrameJob job;
-      if (frontStage(item, &job)) ++good;
+    frontLoop(prefetch, [&](FrameJob&& job) {
       std::unique_lock<std::mutex> lock(m);
       cv.wait(lock, [&] { return queue.size() < depth; });
       queue.push_back(std::move(job));
       cv.notify_all();
-    }
+    });
     {
       std::lock_guard<std::mutex> lock(m);
       done = true;
@@ -418,15 +428,6 @@ class OfflineRun {
       std::fprintf(stderr, "\nwarning: %s\n", w.c_str());
     ++warnings_printed_;
   }
-
-  // One image's way through the runner: the front-end half fills it, the back-end half takes it on.
-  struct FrameJob {
-    bool bad = false;          // refused before the front-end (unreadable, not a positive time)
-    std::string bad_warning;
-    bool have_frame = false;
-    FeatureFrame frame;
-    FrameTiming ft;
-  };
 
   void feedFrontendImuUpTo(double t) {
     // The front-end integrates the gyro between its frame times only: IMU up to t and one after.
