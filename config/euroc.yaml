@@ -174,6 +174,7 @@ estimator:
   init_mode: auto                    # auto | static | dynamic
   dynamic_window_s: 1.5              # frames of the last this much are the dynamic initializer's window [s]
   dynamic_min_window_s: 1.0          # its keyframes must span at least this [s]
+  dynamic_max_window_s: 2.5          # gentle motion (scale unobservable): later attempts look back up to this [s]
   dynamic_min_parallax_deg: 0.5      # rotation-compensated parallax of the SfM reference pair at least [deg]
   dynamic_min_tracks: 20             # tracks shared by that pair at least [count]
   dynamic_max_scale_rel_std: 0.15    # relative std of the metric scale at most (weak excitation: refused) [1]

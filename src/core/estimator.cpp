@@ -93,6 +93,7 @@ struct Estimator::Impl {
     next_clone_id = 0;
     last_wait_log_t = -1e300;
     dynamic_window.clear();
+    dynamic_window_s = dynamic.options().window_duration_s;
     last_dynamic_try_t = -1e300;
     dynamic_why.clear();
   }
@@ -191,7 +192,8 @@ struct Estimator::Impl {
   ImuBuffer imu;
   StaticInitializer init;
   DynamicInitializer dynamic;
-  std::deque<FeatureFrame> dynamic_window;  // the frames of the last dynamic_init.window_duration_s
+  std::deque<FeatureFrame> dynamic_window;  // the frames of the last dynamic_init.max_window_s
+  double dynamic_window_s = 0.0;            // the span the next attempt takes (grows on gentle motion)
   double last_dynamic_try_t = -1e300;
   std::string dynamic_why;                  // why the last dynamic attempt (or its wait) failed
   FeatureMap features;
@@ -286,8 +288,9 @@ bool Estimator::Impl::tryStaticInit(const FeatureFrame& f, StillStatus st, Estim
 bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out) {
   const DynamicInitOptions& d = dynamic.options();
   dynamic_window.push_back(f);
-  while (f.t_s - dynamic_window.front().t_s > d.window_duration_s + 1e-6) dynamic_window.pop_front();
-  const double span = f.t_s - dynamic_window.front().t_s;
+  // Frames are kept for the longest window an attempt may take (gentle motion, below).
+  while (f.t_s - dynamic_window.front().t_s > d.max_window_s + 1e-6) dynamic_window.pop_front();
+  const double span = std::min(f.t_s - dynamic_window.front().t_s, dynamic_window_s);
   if (span < d.min_window_s) {
     std::ostringstream os;
     os << "dynamic init: window " << span << " s < " << d.min_window_s << " s";
@@ -301,12 +304,21 @@ bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out
   }
   if (f.t_s - last_dynamic_try_t < opt.dynamic_retry_s) return false;  // keeps the last reason
   last_dynamic_try_t = f.t_s;
-  const std::vector<FeatureFrame> window(dynamic_window.begin(), dynamic_window.end());
+  std::vector<FeatureFrame> window;
+  for (const FeatureFrame& w : dynamic_window)
+    if (f.t_s - w.t_s <= dynamic_window_s + 1e-6) window.push_back(w);
   DynamicInitResult r;
   const auto t0 = Clock::now();
-  const bool ok = dynamic.tryInitialize(window, imu, &r, &dynamic_why);
+  const bool ok = dynamic.tryInitialize(window, imu, &r, &dynamic_why, dynamic_window_s);
   out->timings.dynamic_init_ms = msSince(t0);
-  if (!ok) return false;
+  if (!ok) {
+    // Too little acceleration for the scale: the next attempt looks further back (more motion),
+    // up to max_window_s; any other refusal starts again from the normal window.
+    dynamic_window_s = dynamic.refusedForExcitation(r) ? std::min(d.max_window_s, dynamic_window_s + opt.dynamic_retry_s)
+                                                       : d.window_duration_s;
+    return false;
+  }
+  dynamic_window_s = d.window_duration_s;
   std::ostringstream os;
   os << "initialized from motion over " << span << " s: " << r.keyframes << " keyframes, " << r.landmarks
      << " landmarks, scale std " << 100.0 * r.scale_rel_std << " %, reprojection rms " << r.reproj_rms_px
@@ -648,6 +660,7 @@ bool Estimator::restartFrameTimeline() {
   m.pending.clear();
   m.init.reset();
   m.dynamic_window.clear();
+  m.dynamic_window_s = m.dynamic.options().window_duration_s;
   m.last_dynamic_try_t = -1e300;
   m.dynamic_why.clear();
   m.last_wait_log_t = -1e300;

@@ -169,7 +169,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << " min_window_s " << dynamic_init.min_window_s << " min_parallax_deg " << dynamic_init.min_parallax_deg
      << " min_tracks " << dynamic_init.min_tracks << " max_scale_rel_std " << dynamic_init.max_scale_rel_std
      << " max_reproj_rms_px " << dynamic_init.max_reproj_rms_px << " retry_s " << dynamic_retry_s
-     << " keep_window " << (dynamic_init.keep_window ? "true" : "false") << "\n";
+     << " keep_window " << (dynamic_init.keep_window ? "true" : "false") << " max_window_s "
+     << dynamic_init.max_window_s << "\n";
 }
 
 }  // namespace mono_msckf

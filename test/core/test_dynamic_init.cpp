@@ -150,16 +150,18 @@ struct Outcome {
 
 // Runs the initializer on the frames of [t_end - window, t_end] and compares with the truth,
 // after removing the yaw the initializer is free to choose.
-Outcome runAt(const SimData& d, double t_end, const DynamicInitOptions& opt) {
+// window_s: the span the keyframes are taken from (0: opt.window_duration_s).
+Outcome runAt(const SimData& d, double t_end, const DynamicInitOptions& opt, double window_s = 0.0) {
+  const double span = window_s > 0.0 ? window_s : opt.window_duration_s;
   ImuBuffer imu(200000);
   for (const ImuSample& s : d.imu)
     if (s.t_s <= t_end + 0.1) imu.push(s);
   std::vector<FeatureFrame> window;
   for (const FeatureFrame& f : d.frames)
-    if (f.t_s <= t_end && f.t_s >= t_end - opt.window_duration_s - 0.1) window.push_back(f);
+    if (f.t_s <= t_end && f.t_s >= t_end - span - 0.1) window.push_back(f);
   Outcome o;
   DynamicInitializer init(opt, d.extrinsics);
-  o.ok = init.tryInitialize(window, imu, &o.r, &o.why);
+  o.ok = init.tryInitialize(window, imu, &o.r, &o.why, window_s);
   if (!o.ok) return o;
   const ImuState truth = truthAt(d, o.r.state.t_s);
   const Mat3 R_est = o.r.state.q_w_b.toRotationMatrix(), R_true = truth.q_w_b.toRotationMatrix();
@@ -245,8 +247,9 @@ TEST(DynamicInit, FlyingStartsSeveralTimesAndSeeds) {
       wdof_sum += o.window_dof;
       EXPECT_TRUE(o.r.P_window.allFinite());
       EXPECT_EQ(o.r.P_window.rows(), 15 + 6 * (static_cast<int>(o.r.window_states.size()) - 1));
-      if (o.r.P_window.rows() > 0)
+      if (o.r.P_window.rows() > 0) {
         EXPECT_LT((o.r.P_window.topLeftCorner<15, 15>() - o.r.P).norm(), 1e-12 * o.r.P.norm());
+      }
       EXPECT_LT(o.scale_err, 0.05);
       EXPECT_LT(o.grav_err_deg, 1.0);
       EXPECT_LT(o.vel_err, 0.1);
@@ -313,6 +316,44 @@ TEST(DynamicInit, RefusesConstantVelocity) {
   so.trajectory.phase_rad = Vec3(-0.09, 0.0, 0.0);
   so.trajectory.euler_amplitude_rad = Vec3(0.1, 0.1, 0.2);
   for (double t : {3.0, 4.5}) expectRefused(so, t, "scale unobservable");
+}
+
+TEST(DynamicInit, GentleMotionObservesTheScaleOverALongerWindow) {
+  // Moderate manoeuvring: 1.5 s is often too short for the scale, which the estimator answers by
+  // retrying over a longer window (up to max_window_s). (The default flight, ~0.3 m/s^2 slowly
+  // varying, stays unobservable even over 2.5 s: scale std 20-320 %.)
+  const DynamicInitOptions opt;
+  int refused_short = 0, ok_long = 0, n = 0;
+  double worst_scale = 0.0, worst_grav = 0.0;
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    FeatureSimOptions so;
+    so.duration_s = 14.0;
+    so.seed = seed;
+    so.trajectory.amplitude_m = Vec3(1.0, 0.8, 0.4);  // ~1 m/s^2, between the default and livelyFlight
+    so.trajectory.omega_rad_s = Vec3(1.0, 1.25, 1.5);
+    const SimData d = simulate(so);
+    DynamicInitializer init(opt, d.extrinsics);
+    for (double t : {4.0, 8.0, 12.0}) {
+      ++n;
+      const Outcome s = runAt(d, t, opt);
+      if (!s.ok && init.refusedForExcitation(s.r)) ++refused_short;
+      const Outcome l = runAt(d, t, opt, opt.max_window_s);
+      std::printf("gentle seed %u t %.1f: %.1f s %s | %.1f s %s scale err %.2f%% grav %.2f deg (scale std %.1f%%, %d keyframes)\n",
+                  seed, t, opt.window_duration_s, s.ok ? "ok" : s.why.c_str(), opt.max_window_s,
+                  l.ok ? "ok" : l.why.c_str(), 100 * l.scale_err, l.grav_err_deg, 100 * l.r.scale_rel_std, l.r.keyframes);
+      if (!l.ok) continue;
+      ++ok_long;
+      EXPECT_NEAR(l.r.window_states.back().t_s - l.r.window_states.front().t_s, opt.max_window_s, 0.11);
+      worst_scale = std::max(worst_scale, l.scale_err);
+      worst_grav = std::max(worst_grav, l.grav_err_deg);
+    }
+  }
+  std::printf("gentle motion: %d/%d refused for the scale over %.1f s, %d/%d initialized over %.1f s, worst scale %.2f%% grav %.2f deg\n",
+              refused_short, n, opt.window_duration_s, ok_long, n, opt.max_window_s, 100 * worst_scale, worst_grav);
+  EXPECT_GE(refused_short, 3);  // the case exists: the short window does not see the scale
+  EXPECT_EQ(ok_long, n);
+  EXPECT_LT(worst_scale, 0.05);
+  EXPECT_LT(worst_grav, 1.5);
 }
 
 TEST(DynamicInit, RefusesTooFewTracks) {

@@ -209,6 +209,50 @@ TEST(EstimatorFlyingStart, InitializesFromMotionAndTracks) {
   EXPECT_GT(nees, 5.0 / 4.0);
 }
 
+TEST(EstimatorFlyingStart, ModerateMotionStartsOverALongerWindow) {
+  // ~0.5 m/s^2 (between the default flight and livelyFlight): over 1.5 s the scale is
+  // unobservable; the estimator then retries over a longer window (dynamic_init.max_window_s).
+  // Against the same runs with the window held at 1.5 s.
+  const double span_s = 6.0;
+  int tried = 0, started_grow = 0, started_fixed = 0;
+  double delay_grow = 0.0, delay_fixed = 0.0, rms_grow = 0.0;
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    FeatureSimOptions so = livelyFlight(seed);
+    so.trajectory.amplitude_m = Vec3(0.5, 0.4, 0.2);
+    so.trajectory.omega_rad_s = Vec3(1.0, 1.25, 1.5);
+    const SimData d = simulate(so);
+    EstimatorOptions eo = defaultSimEstimatorOptions(so);
+    eo.init_mode = InitMode::kDynamic;
+    EstimatorOptions fixed = eo;
+    fixed.dynamic_init.max_window_s = fixed.dynamic_init.window_duration_s;
+    for (double t_start : {2.0, 7.0, 12.0}) {
+      ++tried;
+      const Track g = run(d, eo, t_start, span_s);
+      const Track f = run(d, fixed, t_start, span_s);
+      std::printf("[moderate] seed %u from %.1f s: growing window started after %.2f s (RMS %.3f m), "
+                  "1.5 s window after %.2f s\n  %s\n", seed, t_start, g.init_after_s, g.rms_err_m,
+                  f.init_after_s, g.message.c_str());
+      // A run that never started counts with the whole data it waited through.
+      const double wait_cap = d.frames.back().t_s - t_start;
+      if (g.init_after_s >= 0 && !g.diverged) {
+        ++started_grow;
+        rms_grow += g.rms_err_m;
+        EXPECT_LT(g.rms_err_m, 0.15) << "seed " << seed << " start " << t_start;
+      }
+      if (f.init_after_s >= 0 && !f.diverged) ++started_fixed;
+      delay_grow += g.init_after_s >= 0 ? g.init_after_s : wait_cap;
+      delay_fixed += f.init_after_s >= 0 ? f.init_after_s : wait_cap;
+    }
+  }
+  std::printf("[moderate] growing window: %d/%d started, mean delay %.2f s, mean RMS %.3f m; "
+              "1.5 s window: %d/%d started, mean delay %.2f s\n", started_grow, tried, delay_grow / tried,
+              rms_grow / std::max(started_grow, 1), started_fixed, tried, delay_fixed / tried);
+  EXPECT_EQ(started_grow, tried);
+  EXPECT_LE(delay_grow / tried, 3.0);  // 2.5-3.0 s measured: the data must first span the window
+  EXPECT_LT(started_fixed, tried);      // the case exists: 1/9 measured
+  EXPECT_LT(delay_grow, 0.5 * delay_fixed);
+}
+
 TEST(EstimatorFlyingStart, StaticModeWaitsAndSaysSo) {
   const FeatureSimOptions so = livelyFlight(1);
   const SimData d = simulate(so);

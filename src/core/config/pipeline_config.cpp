@@ -299,7 +299,8 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/dynamic_max_scale_rel_std", &d.max_scale_rel_std);
   r->required("estimator/dynamic_max_reproj_rms_px", &d.max_reproj_rms_px);
   r->required("estimator/dynamic_retry_s", &e->dynamic_retry_s);
-  r->optional("estimator/dynamic_keep_window", &d.keep_window);
+  r->required("estimator/dynamic_keep_window", &d.keep_window);
+  r->required("estimator/dynamic_max_window_s", &d.max_window_s);
 }
 
 }  // namespace

@@ -29,6 +29,7 @@ double msSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 std::string DynamicInitOptions::validate() const {
   if (!positive(window_duration_s)) return "window_duration_s";
   if (!positive(min_window_s) || min_window_s > window_duration_s) return "min_window_s";
+  if (!(max_window_s >= window_duration_s) || !std::isfinite(max_window_s)) return "max_window_s";
   if (!(min_keyframe_dt_s >= 0.0) || min_keyframe_dt_s * 3 > window_duration_s) return "min_keyframe_dt_s";
   if (max_keyframes < 3) return "max_keyframes";
   if (!positive(focal_px)) return "focal_px";
@@ -62,15 +63,16 @@ std::string DynamicInitOptions::validate() const {
 DynamicInitializer::DynamicInitializer(const DynamicInitOptions& opt, const Extrinsics& extrinsics)
     : opt_(opt), ex_(extrinsics), options_error_(opt.validate()) {}
 
-std::vector<FeatureFrame> DynamicInitializer::selectKeyframes(const std::vector<FeatureFrame>& window) const {
+std::vector<FeatureFrame> DynamicInitializer::selectKeyframes(const std::vector<FeatureFrame>& window,
+                                                             double window_s) const {
   // Walk back from the newest frame (the handover time): keep a frame when it is at least
-  // min_keyframe_dt_s older than the last kept one, within the window duration.
+  // min_keyframe_dt_s older than the last kept one, within the window.
   std::vector<FeatureFrame> kfs;
   if (window.empty()) return kfs;
   const double t_last = window.back().t_s;
   for (int i = static_cast<int>(window.size()) - 1; i >= 0; --i) {
     const FeatureFrame& f = window[i];
-    if (t_last - f.t_s > opt_.window_duration_s + 1e-9) break;
+    if (t_last - f.t_s > window_s + 1e-9) break;
     if (static_cast<int>(kfs.size()) >= opt_.max_keyframes) break;
     if (!kfs.empty() && kfs.back().t_s - f.t_s < opt_.min_keyframe_dt_s - 1e-9) continue;
     if (!kfs.empty() && !(f.t_s < kfs.back().t_s)) continue;  // time must decrease going back
@@ -95,7 +97,7 @@ Eigen::MatrixXd DynamicInitializer::handoverCovariance(const Eigen::MatrixXd& P_
 }
 
 bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, const ImuBuffer& imu,
-                                       DynamicInitResult* out, std::string* why) const {
+                                       DynamicInitResult* out, std::string* why, double window_s) const {
   std::string tmp;
   std::string* w = why ? why : &tmp;
   if (!ok()) {
@@ -105,7 +107,8 @@ bool DynamicInitializer::tryInitialize(const std::vector<FeatureFrame>& window, 
   *out = DynamicInitResult();
 
   // Keyframes and IMU coverage.
-  const std::vector<FeatureFrame> kfs = selectKeyframes(window);
+  window_s = window_s > 0.0 ? std::min(window_s, opt_.max_window_s) : opt_.window_duration_s;
+  const std::vector<FeatureFrame> kfs = selectKeyframes(window, window_s);
   const int n = static_cast<int>(kfs.size());
   if (n < 3 || kfs.back().t_s - kfs.front().t_s < opt_.min_window_s - 1e-9) {
     const double span = n ? kfs.back().t_s - kfs.front().t_s : 0.0;

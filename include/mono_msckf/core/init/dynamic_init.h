@@ -12,6 +12,7 @@
 // Weak solutions are refused with a reason: "dynamic init: parallax 0.4° < 2°".
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -28,9 +29,11 @@ namespace mono_msckf {
 struct DynamicInitOptions {
   // Window and keyframes.
   double window_duration_s = 1.5;    // frames older than this before the last frame are ignored
+  double max_window_s = 2.5;         // gentle motion (scale unobservable in window_duration_s): the
+                                     //   caller may retry with a longer window, up to this
   double min_window_s = 1.0;         // the keyframes must span at least this
   double min_keyframe_dt_s = 0.1;    // keyframe spacing (a 20 Hz camera gives 10 Hz keyframes)
-  int max_keyframes = 20;
+  int max_keyframes = 26;            // max_window_s at 10 Hz
   // Vision.
   double focal_px = 460.0;           // nominal focal length: pixel thresholds -> normalized units
   double pixel_noise_px = 1.0;
@@ -106,11 +109,17 @@ class DynamicInitializer {
 
   // window: the recent feature frames, oldest first; imu must cover them. On success out holds
   // the state at window.back().t_s; on refusal why says which check failed and by how much.
+  // window_s (0: window_duration_s, at most max_window_s) is the span the keyframes are taken from.
   bool tryInitialize(const std::vector<FeatureFrame>& window, const ImuBuffer& imu, DynamicInitResult* out,
-                     std::string* why) const;
+                     std::string* why, double window_s = 0.0) const;
+  // True when a refusal was for too little excitation (the metric scale not observable), which a
+  // longer window can cure.
+  bool refusedForExcitation(const DynamicInitResult& r) const {
+    return r.scale_rel_std > opt_.max_scale_rel_std || !std::isfinite(r.scale_rel_std);
+  }
 
  private:
-  std::vector<FeatureFrame> selectKeyframes(const std::vector<FeatureFrame>& window) const;
+  std::vector<FeatureFrame> selectKeyframes(const std::vector<FeatureFrame>& window, double window_s) const;
   // Inflation and floors on the window's marginal (the first 15 rows and columns: the state at the
   // last frame); any further rows (kept keyframes) are inflated alike.
   Eigen::MatrixXd handoverCovariance(const Eigen::MatrixXd& P_window) const;
