@@ -24,7 +24,8 @@ done
 source_ros_ws
 if [ -z "$bag" ]; then
   seq=$(cd "$MONO_MSCKF_ROOT/test/ros" && /usr/bin/python3 -c \
-        'import rostest_support as rs; print(rs.ensure_sim_sequence(lambda m: None))') || exit 1
+        'import rostest_support as rs; print(rs.ensure_sim_sequence(lambda m: None))' | tail -1) || exit 1
+  # (the renderer prints its progress on stdout too when it has to render: the path is the last line)
   bag="$seq/data.bag"
 fi
 [ -f "$bag" ] || { log "soak: no bag $bag"; exit 2; }
