@@ -41,16 +41,22 @@ struct Track {
   std::string message;
 };
 
-// Position and yaw of the estimate aligned to the truth at the first pose (the gauge), then the
-// RMS position error over the poses of [t_init, t_init + span_s].
-double rmsAligned(const std::vector<ImuState>& est, const std::vector<ImuState>& truth) {
-  if (est.empty()) return 1e9;
+// The rotation about z that turns the estimate's world onto the truth's at one pose (yaw is the
+// gauge of a start from motion).
+Mat3 yawAlignment(const ImuState& est, const ImuState& truth) {
   auto yawOf = [](const Quaternion& q) {
     const Mat3 R = q.toRotationMatrix();
     return std::atan2(R(1, 0), R(0, 0));
   };
-  const double dyaw = yawOf(truth.front().q_w_b) - yawOf(est.front().q_w_b);
-  const Mat3 Rz = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+  const double dyaw = yawOf(truth.q_w_b) - yawOf(est.q_w_b);
+  return Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+}
+
+// Position and yaw of the estimate aligned to the truth at the first pose (the gauge), then the
+// RMS position error over the poses of [t_init, t_init + span_s].
+double rmsAligned(const std::vector<ImuState>& est, const std::vector<ImuState>& truth) {
+  if (est.empty()) return 1e9;
+  const Mat3 Rz = yawAlignment(est.front(), truth.front());
   double s = 0.0;
   for (std::size_t k = 0; k < est.size(); ++k) {
     const Vec3 p = Rz * (est[k].p_b_in_w - est.front().p_b_in_w) + truth.front().p_b_in_w;
@@ -63,12 +69,7 @@ double rmsAligned(const std::vector<ImuState>& est, const std::vector<ImuState>&
 // turned onto the truth's by the yaw difference at the first pose, covariance included).
 double meanNees5(const std::vector<ImuState>& est, const std::vector<Mat15>& P, const std::vector<ImuState>& truth) {
   if (est.empty()) return 0.0;
-  auto yawOf = [](const Quaternion& q) {
-    const Mat3 R = q.toRotationMatrix();
-    return std::atan2(R(1, 0), R(0, 0));
-  };
-  const double dyaw = yawOf(truth.front().q_w_b) - yawOf(est.front().q_w_b);
-  const Mat3 Rz = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+  const Mat3 Rz = yawAlignment(est.front(), truth.front());
   Eigen::Matrix<double, 6, 6> T = Eigen::Matrix<double, 6, 6>::Zero();
   T.topLeftCorner<3, 3>() = Rz;
   T.bottomRightCorner<3, 3>() = Rz;
