@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <sstream>
+#include <unordered_map>
 #include <unordered_set>
 #include <stdexcept>
 
@@ -13,6 +14,7 @@
 #include "mono_msckf/core/filter/augment.h"
 #include "mono_msckf/core/filter/health.h"
 #include "mono_msckf/core/filter/health_monitor.h"
+#include "mono_msckf/core/filter/landmark_update.h"
 #include "mono_msckf/core/filter/measurement.h"
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/update.h"
@@ -104,6 +106,7 @@ struct Estimator::Impl {
     state.v_fej = x.v_b_in_w;
     state.p_fej = x.p_b_in_w;
     state.clones.clear();
+    state.landmarks.clear();
     state.time_offset_s = 0.0;
     state.P = Eigen::MatrixXd::Zero(state.cloneStart(), state.cloneStart());
     state.P.topLeftCorner<15, 15>() = P_imu;
@@ -175,6 +178,14 @@ struct Estimator::Impl {
                     const std::string& message, EstimatorOutput* out, const DynamicInitResult* window = nullptr);
   void addWindowClones(const DynamicInitResult& r, const FeatureFrame& f);
   void updateWithTracks(EstimatorOutput* out);
+  // Landmarks the frame does not continue are marginalized; the frame's observations of the others
+  // go to landmark_obs; returns the rest, for the feature map.
+  const FeatureFrame& separateLandmarkObservations(const FeatureFrame& f, EstimatorOutput* out);
+  // Normalized observation z of o under the filter's current calibration; false if it cannot be undistorted.
+  bool observationUnderFilterCalibration(const Eigen::Vector2d& uv, const Eigen::Vector2d& px, Eigen::Vector2d* z) const;
+  // Observations of the landmarks in the newest clone, gated, appended to *accepted; landmarks that
+  // fail are marginalized after the update (their indices go to *drop).
+  void addLandmarkObservations(std::vector<ProjectedFeature>* accepted, std::vector<int>* drop, EstimatorOutput* out);
   void augmentAtImageTime();
   bool keepTimeOffsetPlausible(std::string* warning);
   bool keepIntrinsicsPlausible(std::string* warning);
@@ -215,6 +226,8 @@ struct Estimator::Impl {
   int zupt_refused_in_row = 0;  // still frames whose zero-velocity update the gate refused, in a row
   std::deque<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
+  std::unordered_map<std::uint64_t, FeatureObservation> landmark_obs;  // this frame's, by track id
+  FeatureFrame tracks_frame;  // this frame without the landmark observations
 };
 
 void Estimator::Impl::startAtFrame(const FeatureFrame& f, const ImuState& x, const Mat15& P, InitMethod method,
@@ -350,14 +363,68 @@ bool Estimator::Impl::processBeforeInit(const FeatureFrame& f, EstimatorOutput* 
   return true;
 }
 
+bool Estimator::Impl::observationUnderFilterCalibration(const Eigen::Vector2d& uv, const Eigen::Vector2d& px,
+                                                        Eigen::Vector2d* z) const {
+  *z = uv;
+  // The front-end undistorted with the configured calibration; the filter's may have moved.
+  return !state.estimate_intrinsics || state.camera.undistortNear(px, uv, z);
+}
+
+const FeatureFrame& Estimator::Impl::separateLandmarkObservations(const FeatureFrame& f, EstimatorOutput* out) {
+  landmark_obs.clear();
+  if (state.landmarks.empty()) return f;
+  tracks_frame = f;
+  tracks_frame.features.clear();
+  for (const FeatureObservation& o : f.features) {
+    if (state.findLandmark(o.id) < 0) tracks_frame.features.push_back(o);
+    else if (o.uv_norm.allFinite()) landmark_obs.emplace(o.id, o);  // a duplicate id keeps the first
+  }
+  for (int k = static_cast<int>(state.landmarks.size()) - 1; k >= 0; --k) {
+    if (landmark_obs.count(state.landmarks[k].id)) continue;
+    removeLandmark(k, &state);  // its track ended: the information stays in the other states
+    ++out->slam_dropped;
+  }
+  return tracks_frame;
+}
+
+void Estimator::Impl::addLandmarkObservations(std::vector<ProjectedFeature>* accepted, std::vector<int>* drop,
+                                              EstimatorOutput* out) {
+  const int newest = static_cast<int>(state.clones.size()) - 1;
+  ProjectedFeature pf;
+  for (int k = 0; k < static_cast<int>(state.landmarks.size()); ++k) {
+    const auto it = landmark_obs.find(state.landmarks[k].id);
+    if (it == landmark_obs.end()) continue;
+    Eigen::Vector2d z;
+    const bool ok = observationUnderFilterCalibration(it->second.uv_norm, it->second.px.cast<double>(), &z) &&
+                    buildLandmarkObservation(state, k, newest, z, &pf) &&
+                    passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
+    if (ok) {
+      accepted->push_back(pf);
+      ++out->slam_updates;
+    } else {
+      drop->push_back(k);
+    }
+  }
+}
+
 void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
+  struct NewLandmark {
+    std::uint64_t id;
+    Vec3 p_in_w;
+    LandmarkInit init;
+    FeatureObservation newest;
+  };
   static thread_local std::vector<UpdateCandidate> cands;
   static thread_local std::vector<ProjectedFeature> accepted;
   static thread_local std::vector<CameraPose> cams;
   static thread_local std::vector<Eigen::Vector2d> uv;
   static thread_local std::vector<int> idx;
+  static thread_local std::vector<NewLandmark> created;
+  static thread_local std::vector<int> drop;
   features.selectCandidates(opt.min_track_length, opt.max_track_length, &cands);
   accepted.clear();
+  created.clear();
+  drop.clear();
   const auto t_tri = Clock::now();
   double tri_ms = 0.0;
   // Camera poses of every clone once per frame.
@@ -365,9 +432,10 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   for (std::size_t k = 0; k < state.clones.size(); ++k) clone_cams[k] = cameraPose(state.clones[k], state.extrinsics);
   int used = 0, used_tracked = 0;
   ProjectedFeature pf;
+  LandmarkInit init;
   for (const UpdateCandidate& c : cands) {
     const FeatureTrack* t = features.find(c.id);
-    bool ok = false;
+    bool ok = false, to_landmark = false;
     const bool budget = used < opt.max_features_per_update &&
                         (c.lost || used_tracked < opt.max_tracked_features_per_update);
     if (t != nullptr && budget) {
@@ -377,14 +445,11 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
       idx.clear();
       for (std::size_t i = 0; i < n_use; ++i) {
         const int k = state.findClone(t->clone_ids[i]);
-        if (k < 0) continue;
-        Eigen::Vector2d z = t->uv[i];
-        // The front-end undistorted with the configured calibration; the filter's may have moved.
-        if (state.estimate_intrinsics && !state.camera.undistortNear(t->px[i], t->uv[i], &z)) continue;
+        Eigen::Vector2d z;
+        if (k < 0 || !observationUnderFilterCalibration(t->uv[i], t->px[i], &z)) continue;
         idx.push_back(k);
         cams.push_back(clone_cams[k]);
         uv.push_back(z);
-
       }
       if (static_cast<int>(idx.size()) >= opt.min_track_length) {
         ++out->candidates;
@@ -394,7 +459,10 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         tri_ms += msSince(t0);
         if (tr == TriangulationResult::kOk) {
           ok = true;  // triangulated: the track is consumed whether or not it passes the gate
-          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf);
+          // A track that goes on may become a SLAM feature while there is room.
+          const bool may_persist =
+              !c.lost && static_cast<int>(state.landmarks.size() + created.size()) < opt.max_slam_features;
+          const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf, may_persist ? &init : nullptr);
           const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
           if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
             ++out->gate_tested;
@@ -406,6 +474,14 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
             out->points_in_w.push_back(to.p_in_w);
             ++used;
             if (!c.lost) ++used_tracked;
+            if (may_persist) {
+              FeatureObservation newest;
+              newest.id = c.id;
+              newest.uv_norm = t->uv.back();
+              newest.px = t->px.back().cast<float>();
+              created.push_back(NewLandmark{c.id, to.p_in_w, init, newest});
+              to_landmark = true;
+            }
           } else {
             ++out->rejected_gate;
           }
@@ -415,15 +491,33 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
         }
       }
     }
-    features.finish(c, ok);
+    if (to_landmark) features.erase(c.id);  // its newest observation updates the landmark below
+    else features.finish(c, ok);
   }
+  const CameraPose newest_cam = clone_cams.back();
+  // New landmarks from the state before this update (their nullspace rows are in `accepted`);
+  // each insertion moves the clone columns, which the systems built so far refer to.
+  for (std::size_t j = 0; j < created.size(); ++j) {
+    const int at = state.cloneStart();
+    if (!initializeLandmark(created[j].id, created[j].p_in_w, created[j].init, upd.sigma2, newest_cam.p_c_in_w,
+                            opt.slam_max_relative_std, &state))
+      continue;
+    for (ProjectedFeature& a : accepted) shiftColumns(at, 3, &a.blocks);
+    for (std::size_t i = j + 1; i < created.size(); ++i) shiftColumns(at, 3, &created[i].init.blocks);
+    landmark_obs[created[j].id] = created[j].newest;
+    ++out->slam_created;
+  }
+  addLandmarkObservations(&accepted, &drop, out);
   const double build_ms = msSince(t_tri) - tri_ms;
   out->timings.triangulate_ms = tri_ms;
   const auto t_up = Clock::now();
   UpdateStats stats;
   if (!accepted.empty()) ekfUpdate(accepted, upd, &state, &stats);
+  for (auto k = drop.rbegin(); k != drop.rend(); ++k) removeLandmark(*k, &state);  // descending indices
+  out->slam_dropped += static_cast<int>(drop.size());
+  out->slam_features = static_cast<int>(state.landmarks.size());
   out->timings.update_ms = msSince(t_up) + build_ms;  // Jacobians, nullspace, gate, QR, EKF
-  out->features_used = static_cast<int>(accepted.size());
+  out->features_used = static_cast<int>(accepted.size()) - out->slam_updates;
 }
 
 Health Estimator::Impl::monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats) {
@@ -465,7 +559,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
 
   t0 = Clock::now();
   augmentAtImageTime();
-  features.addFrame(next_clone_id, f);
+  features.addFrame(next_clone_id, separateLandmarkObservations(f, out));
   ++next_clone_id;
   out->timings.augment_ms = msSince(t0);
 

@@ -59,6 +59,8 @@ std::string EstimatorOptions::validate() const {
   if (max_map_features < 10) return "max_map_features must be >= 10";
   if (max_features_per_update < 1) return "max_features_per_update must be >= 1";
   if (max_tracked_features_per_update < 1) return "max_tracked_features_per_update must be >= 1";
+  if (max_slam_features < 0 || max_slam_features > 200) return "max_slam_features must be in [0, 200]";
+  if (!pos(slam_max_relative_std)) return "slam_max_relative_std must be > 0";
   if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
   if (!pos(min_depth_m)) return "min_depth_m must be > 0";
   if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
@@ -82,7 +84,8 @@ std::string EstimatorOptions::validate() const {
   if (!pos(waiting_log_period_s)) return "waiting_log_period_s must be > 0";
   if (!pos(dynamic_retry_s)) return "dynamic_retry_s must be > 0";
   const std::string dyn = dynamic_init.validate();
-  if (!dyn.empty()) return "dynamic init option " + dyn + " is invalid";
+  // validate() names a field, or explains itself in a sentence.
+  if (!dyn.empty()) return "dynamic init option " + dyn + (dyn.find(' ') == std::string::npos ? " is invalid" : "");
   if (!pos(zupt.max_displacement_px)) return "zupt_max_displacement_px must be > 0";
   if (zupt.min_tracked_features < 1) return "zupt_min_tracked_features must be >= 1";
   if (!pos(zupt.velocity_std_m_s)) return "zupt_velocity_std_m_s must be > 0";
@@ -138,7 +141,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  keyframe_min_translation_m: " << keyframe_min_translation_m
      << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
      << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update
-     << "  max_tracked_features_per_update: " << max_tracked_features_per_update << "\n"
+     << "  max_tracked_features_per_update: " << max_tracked_features_per_update
+     << "  max_slam_features: " << max_slam_features << "  slam_max_relative_std: " << slam_max_relative_std << "\n"
      << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
      << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"

@@ -378,6 +378,7 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("features used (last frame)", have_output_ ? last_output_.features_used : 0);
   stat.add("update time ms (last frame)", have_output_ ? last_output_.timings.total_ms : 0.0);
   stat.add("clones", have_output_ ? last_output_.clones : 0);
+  stat.add("SLAM features", have_output_ ? last_output_.slam_features : 0);
   stat.add("health", have_output_ ? last_output_.health_message : std::string("no frame yet"));
   stat.add("imu samples", imu_count_);
   stat.add("imu dropped", imu_check_.dropped());

@@ -581,6 +581,8 @@ class OfflineRun {
       ft->features_used = out.features_used;
       ft->initialized = out.initialized;
       ft->zupt = out.zupt_applied;
+      ft->slam_features = out.slam_features;
+      ft->slam_updates = out.slam_updates;
     }
   }
 

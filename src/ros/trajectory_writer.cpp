@@ -53,7 +53,7 @@ bool TimingWriter::open(const std::string& path, std::string* error) {
   }
   f_ << "t,frontend_ms,backend_ms,fe_detect_ms,fe_track_ms,fe_ransac_ms,fe_orb_gate_ms,be_propagate_ms,"
         "be_augment_ms,be_triangulate_ms,be_update_ms,be_prune_ms,features,features_used,initialized,max_displacement_px,zupt,"
-        "be_dynamic_init_ms\n";
+        "be_dynamic_init_ms,slam_features,slam_updates\n";
   f_ << std::setprecision(4) << std::fixed;
   return true;
 }
@@ -63,7 +63,7 @@ void TimingWriter::write(const FrameTiming& t) {
      << t.fe.detect_ms << ',' << t.fe.track_ms << ',' << t.fe.ransac_ms << ',' << t.fe.orb_gate_ms << ','
      << t.be.propagate_ms << ',' << t.be.augment_ms << ',' << t.be.triangulate_ms << ',' << t.be.update_ms << ','
      << t.be.prune_ms << ',' << t.features << ',' << t.features_used << ',' << (t.initialized ? 1 : 0) << ',' << t.max_displacement_px << ','
-     << (t.zupt ? 1 : 0) << ',' << t.be.dynamic_init_ms << '\n';
+     << (t.zupt ? 1 : 0) << ',' << t.be.dynamic_init_ms << ',' << t.slam_features << ',' << t.slam_updates << '\n';
 }
 
 bool InitializationWriter::open(const std::string& out_dir, std::string* error) {

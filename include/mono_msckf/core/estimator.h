@@ -63,6 +63,10 @@ struct EstimatorOutput {
   int rejected_triangulation = 0;                   // of those: triangulation failed (any reason)
   int rejected_parallax = 0;                        //   of which: parallax too small
   int rejected_gate = 0;                            // triangulated but failed the chi-square gate
+  int slam_features = 0;                            // landmarks in the state after this frame
+  int slam_created = 0;                             // of those: created this frame
+  int slam_updates = 0;                             // landmark observations used in this frame's update
+  int slam_dropped = 0;                             // landmarks marginalized (track lost or gate failed)
   bool zupt_applied = false;                        // a still scene pinned the velocity to zero
   int gate_tested = 0;                              // features whose gate distance was computed
   double gate_nis = 0.0;                            //   sum of those distances r' S^-1 r

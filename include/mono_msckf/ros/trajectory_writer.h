@@ -37,6 +37,8 @@ struct FrameTiming {
   bool initialized = false;
   double max_displacement_px = -1.0;  // largest tracked-feature motion from the previous frame
   bool zupt = false;                  // a zero-velocity update was applied
+  int slam_features = 0;              // landmarks in the state after the frame
+  int slam_updates = 0;               // landmark observations used in the frame's update
 };
 
 class TimingWriter {

@@ -239,6 +239,8 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   readSize(r, "estimator/max_map_features", &e->max_map_features);
   r->required("estimator/max_features_per_update", &e->max_features_per_update);
   r->required("estimator/max_tracked_features_per_update", &e->max_tracked_features_per_update);
+  r->required("estimator/max_slam_features", &e->max_slam_features);
+  r->required("estimator/slam_max_relative_std", &e->slam_max_relative_std);
 
   r->required("estimator/min_parallax_rad", &e->min_parallax_rad);
   r->required("estimator/min_depth_m", &e->min_depth_m);

@@ -47,14 +47,25 @@ Mat28 intrinsicJacobian(const CameraModel& camera, const Eigen::Vector2d& uv) {
   return J_px_uv.inverse() * camera.parameterJacobian(uv);
 }
 
+bool observationWhitening(const FilterState& s, const Eigen::Vector2d& predicted, Eigen::Matrix2d* W,
+                          Mat28* H_theta_w) {
+  if (s.camera.width() <= 0) return false;
+  const double inv_f = 2.0 / (s.camera.fx() + s.camera.fy());
+  Eigen::Matrix2d J_px_uv;
+  s.camera.distort(predicted, &J_px_uv);
+  *W = inv_f * J_px_uv;
+  *H_theta_w = inv_f * s.camera.parameterJacobian(predicted);
+  return true;
+}
+
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
-                ObservationJacobian* out) {
+                ObservationJacobian* out, const Vec3* p_f_lin) {
   Eigen::Vector2d h;
   if (!project(c, e, p_f_in_w, &h)) return false;
   Clone lin = c;
   lin.q_w_b = c.q_w_b_fej;
   lin.p_b_in_w = c.p_b_in_w_fej;
-  if (!observe(lin, e, p_f_in_w, z, out)) return false;
+  if (!observe(lin, e, p_f_lin ? *p_f_lin : p_f_in_w, z, out)) return false;
   out->residual = z - h;
   return true;
 }

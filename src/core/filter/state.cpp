@@ -11,6 +11,12 @@ int FilterState::findClone(std::uint64_t id) const {
   return static_cast<int>(it - clones.begin());
 }
 
+int FilterState::findLandmark(std::uint64_t id) const {
+  for (std::size_t k = 0; k < landmarks.size(); ++k)
+    if (landmarks[k].id == id) return static_cast<int>(k);
+  return -1;
+}
+
 CameraPose cameraPose(const Clone& c, const Extrinsics& e) {
   const Mat3 R_w_b = c.q_w_b.toRotationMatrix();
   CameraPose cam;
@@ -39,6 +45,8 @@ void injectErrorState(const Eigen::VectorXd& dx, FilterState* s) {
     s->camera.setParameters(theta);
   }
   if (s->estimate_time_offset) s->time_offset_s += dx(s->timeOffsetIndex());
+  for (std::size_t k = 0; k < s->landmarks.size(); ++k)
+    s->landmarks[k].p_in_w += dx.segment<3>(s->landmarkIndex(static_cast<int>(k)));
   for (std::size_t k = 0; k < s->clones.size(); ++k) {
     const int i = s->cloneIndex(static_cast<int>(k));
     s->clones[k].q_w_b = correctLeft(s->clones[k].q_w_b, dx.segment<3>(i));
@@ -46,17 +54,46 @@ void injectErrorState(const Eigen::VectorXd& dx, FilterState* s) {
   }
 }
 
-void removeClone(int k, FilterState* s) {
-  const int n = s->dim();
-  const int i = s->cloneIndex(k);
-  const int tail = n - i - 6;
-  // Shift the trailing rows/cols up/left by 6 in place, then shrink.
+namespace {
+// Removes rows and columns [i, i + width) of P in place.
+void removeBlock(int i, int width, Eigen::MatrixXd* P) {
+  const int n = static_cast<int>(P->rows());
+  const int tail = n - i - width;
+  // Shift the trailing rows/cols up/left in place, then shrink.
   if (tail > 0) {
-    s->P.block(i, 0, tail, n) = s->P.block(i + 6, 0, tail, n).eval();
-    s->P.block(0, i, n, tail) = s->P.block(0, i + 6, n, tail).eval();
+    P->block(i, 0, tail, n) = P->block(i + width, 0, tail, n).eval();
+    P->block(0, i, n, tail) = P->block(0, i + width, n, tail).eval();
   }
-  s->P.conservativeResize(n - 6, n - 6);
+  P->conservativeResize(n - width, n - width);
+}
+}  // namespace
+
+void removeClone(int k, FilterState* s) {
+  removeBlock(s->cloneIndex(k), 6, &s->P);
   s->clones.erase(s->clones.begin() + k);
+}
+
+void removeLandmark(int k, FilterState* s) {
+  removeBlock(s->landmarkIndex(k), 3, &s->P);
+  s->landmarks.erase(s->landmarks.begin() + k);
+}
+
+void insertLandmark(const Landmark& l, const Eigen::MatrixXd& P_lx, const Mat3& P_ll, FilterState* s) {
+  const int n = s->dim();
+  const int i = s->cloneStart();  // the new rows and columns go here
+  const int tail = n - i;
+  Eigen::MatrixXd P(n + 3, n + 3);
+  P.topLeftCorner(i, i) = s->P.topLeftCorner(i, i);
+  P.topRightCorner(i, tail) = s->P.topRightCorner(i, tail);
+  P.bottomLeftCorner(tail, i) = s->P.bottomLeftCorner(tail, i);
+  P.bottomRightCorner(tail, tail) = s->P.bottomRightCorner(tail, tail);
+  P.block(i, 0, 3, i) = P_lx.leftCols(i);
+  P.block(i, i + 3, 3, tail) = P_lx.rightCols(tail);
+  P.block(0, i, i, 3) = P_lx.leftCols(i).transpose();
+  P.block(i + 3, i, tail, 3) = P_lx.rightCols(tail).transpose();
+  P.block<3, 3>(i, i) = 0.5 * (P_ll + P_ll.transpose());
+  s->P = std::move(P);
+  s->landmarks.push_back(l);
 }
 
 }  // namespace mono_msckf

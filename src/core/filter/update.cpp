@@ -13,13 +13,11 @@ namespace mono_msckf {
 
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out) {
+                           ProjectedFeature* out, LandmarkInit* init) {
   const int m = static_cast<int>(clone_idx.size());
   const int rows = 2 * m;
   if (rows <= 3) return false;
   const bool intr = s.estimate_intrinsics;
-  const bool whiten = s.camera.width() > 0;
-  const double inv_f = whiten ? 2.0 / (s.camera.fx() + s.camera.fy()) : 1.0;
   out->blocks.clear();
   int cols = 0;
   auto add_block = [&](int index, int width) {
@@ -36,6 +34,8 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
   const int cf = cols;
   const int nk = s.intrinsicDim();
   ObservationJacobian J;
+  Eigen::Matrix2d W;
+  Mat28 H_theta;
   for (int i = 0; i < m; ++i) {
     const bool ok = s.use_fej ? observeFej(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J)
                               : observe(s.clones[clone_idx[i]], s.extrinsics, p_f_in_w, uv[i], &J);
@@ -44,13 +44,10 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
     if (s.estimate_extrinsics) A.block<2, 6>(2 * i, 0) = J.H_extrinsic;
     A.block<2, 3>(2 * i, cf) = J.H_feature;
     A.block<2, 1>(2 * i, cf + 3) = J.residual;
-    if (whiten) {
-      const Eigen::Vector2d predicted = uv[i] - J.residual;
-      Eigen::Matrix2d J_px_uv;
-      s.camera.distort(predicted, &J_px_uv);
-      A.middleRows<2>(2 * i) = ((inv_f * J_px_uv) * A.middleRows<2>(2 * i)).eval();
+    if (observationWhitening(s, uv[i] - J.residual, &W, &H_theta)) {
+      A.middleRows<2>(2 * i) = (W * A.middleRows<2>(2 * i)).eval();
       // Whitened, H_theta = (d px/d u)^-1 d px/d theta (intrinsicJacobian) becomes (d px/d theta) / f.
-      if (intr) A.block(2 * i, c_clones - nk, 2, nk) = inv_f * s.camera.parameterJacobian(predicted).leftCols(nk);
+      if (intr) A.block(2 * i, c_clones - nk, 2, nk) = H_theta.leftCols(nk);
     }
   }
   // Left nullspace of H_f: Householder QR of H_f, Q' applied to everything; rows 3.. of Q' span
@@ -61,6 +58,12 @@ bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_i
   B.applyOnTheLeft(qr.householderQ().transpose());
   out->H = B.block(3, 0, rows - 3, cf);
   out->r = B.block(3, cf, rows - 3, 1);
+  if (init) {
+    init->blocks = out->blocks;
+    init->H_x = B.topLeftCorner(3, cf);
+    init->r = B.block<3, 1>(0, cf);
+    init->R_f = qr.matrixQR().topLeftCorner<3, 3>().triangularView<Eigen::Upper>();
+  }
   return true;
 }
 

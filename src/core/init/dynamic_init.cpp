@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 
 #include <Eigen/Geometry>
 
@@ -32,6 +33,14 @@ std::string DynamicInitOptions::validate() const {
   if (!(max_window_s >= window_duration_s) || !std::isfinite(max_window_s)) return "max_window_s";
   if (!(min_keyframe_dt_s >= 0.0) || min_keyframe_dt_s * 3 > window_duration_s) return "min_keyframe_dt_s";
   if (max_keyframes < 3) return "max_keyframes";
+  // The keyframe cap must not cut the longest window short (a silent cap hid a longer setting).
+  const double keyframes_span_s = (max_keyframes - 1) * min_keyframe_dt_s;
+  if (min_keyframe_dt_s > 0.0 && max_window_s > keyframes_span_s + 1e-9) {
+    std::ostringstream os;
+    os << "max_window_s (" << max_window_s << " s) is longer than max_keyframes (" << max_keyframes
+       << ") keyframes min_keyframe_dt_s (" << min_keyframe_dt_s << " s) apart can span (" << keyframes_span_s << " s)";
+    return os.str();
+  }
   if (!positive(focal_px)) return "focal_px";
   if (!positive(pixel_noise_px)) return "pixel_noise_px";
   if (!(min_parallax_deg >= 0.0) || min_parallax_deg > 45.0) return "min_parallax_deg";

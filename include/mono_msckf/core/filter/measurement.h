@@ -41,11 +41,19 @@ bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Ei
              ObservationJacobian* out);
 
 // FEJ variant: residual at clone c, Jacobians at the clone's first estimate (q_w_b_fej, p_b_in_w_fej).
+// p_f_lin (if given): the point's own linearization point (a landmark's first estimate).
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
-                ObservationJacobian* out);
+                ObservationJacobian* out, const Vec3* p_f_lin = nullptr);
 
 // H_theta above at the undistorted observation uv (columns beyond camera.numParameters() are zero).
 Mat28 intrinsicJacobian(const CameraModel& camera, const Eigen::Vector2d& uv);
+
+// Whitening of one observation's two rows (filter/update.h, buildProjectedFeature): W = (d px/d u) / f
+// at the predicted projection, f the mean focal length; *H_theta_w = (d px/d theta) / f, the
+// intrinsics Jacobian of the whitened rows. False (nothing written) without a lens model
+// (s.camera has no resolution): the rows stay as they are.
+bool observationWhitening(const FilterState& s, const Eigen::Vector2d& predicted, Eigen::Matrix2d* W,
+                          Mat28* H_theta_w);
 
 // h(x) only (no Jacobians): used by numerical-differentiation tests and reprojection checks.
 bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv);

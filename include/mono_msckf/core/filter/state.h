@@ -1,9 +1,9 @@
 // Filter state (paper eq. 76) and the layout of its error-state covariance (eq. 77).
 //
 // Error-state order:
-//   [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | dtheta_cam | dt_d | clone_1 (dtheta dp) ... ]
-//     0      3  6  9   12     15        18          21           21+n  15 (+6 if extrinsics, +n if
-//                                                                      intrinsics, +1 if t_d estimated)
+//   [ dtheta dv dp dbg dba | dtheta_bc dp_c_in_b | dtheta_cam | dt_d | landmark_1 (dp) ... | clone_1 (dtheta dp) ... ]
+//     0      3  6  9   12     15        18          21           21+n   landmarkStart()        cloneStart()
+//   (15, +6 if extrinsics, +n if intrinsics, +1 if t_d estimated, +3 per landmark)
 //  * IMU and clone rotation errors are world-frame (left) errors: R_true = (I + [dtheta x]) R_est
 //    (math/quaternion.h).
 //  * Extrinsic rotation error is a BODY-frame (left) error of R_b_c: R_b_c_true = (I + [dtheta_bc x])
@@ -17,6 +17,9 @@
 //    (filter/augment.h); the update then moves t_d through that correlation.
 //  * dtheta_cam: additive error of the camera calibration theta = [fx fy cx cy d0..d3]
 //    (camera/camera_model.h), n = camera.numParameters() (4 without distortion, else 8).
+//  * A landmark (SLAM feature, filter/landmark_update.h) is a point in world coordinates with an additive
+//    error. Landmarks sit before the clones so that a new clone, added every frame, is appended at the
+//    end; a landmark is inserted (rarely) in the middle.
 //  * When extrinsics (or intrinsics, or t_d) are fixed, their columns do not exist and the following blocks move up.
 #pragma once
 
@@ -42,6 +45,13 @@ struct Clone {
   Vec3 p_b_in_w_fej = Vec3::Zero();
 };
 
+// A long-tracked feature kept in the state (SLAM feature, filter/landmark_update.h).
+struct Landmark {
+  std::uint64_t id = 0;             // the front-end track id
+  Vec3 p_in_w = Vec3::Zero();
+  Vec3 p_in_w_fej = Vec3::Zero();   // estimate at creation: the FEJ linearization point
+};
+
 struct FilterState {
   ImuState imu;
   Extrinsics extrinsics;
@@ -50,6 +60,7 @@ struct FilterState {
   bool estimate_intrinsics = false;
   double time_offset_s = 0.0;  // t_d: stays 0 when not estimated
   bool estimate_time_offset = false;
+  std::vector<Landmark> landmarks;  // in the order of their columns
   std::vector<Clone> clones;   // oldest first
   Eigen::MatrixXd P;           // error-state covariance, dim() x dim()
   // FEJ: velocity and position of the IMU at imu.t_s as predicted before the last update; the
@@ -62,11 +73,15 @@ struct FilterState {
   int intrinsicIndex() const { return kImuErrorDim + (estimate_extrinsics ? 6 : 0); }  // if estimated
   int intrinsicDim() const { return estimate_intrinsics ? camera.numParameters() : 0; }
   int timeOffsetIndex() const { return intrinsicIndex() + intrinsicDim(); }  // if estimated
-  int cloneStart() const { return timeOffsetIndex() + (estimate_time_offset ? 1 : 0); }
+  int landmarkStart() const { return timeOffsetIndex() + (estimate_time_offset ? 1 : 0); }
+  int landmarkIndex(int k) const { return landmarkStart() + 3 * k; }
+  int cloneStart() const { return landmarkStart() + 3 * static_cast<int>(landmarks.size()); }
   int cloneIndex(int k) const { return cloneStart() + 6 * k; }   // dtheta of clone k, dp at +3
   int dim() const { return cloneStart() + 6 * static_cast<int>(clones.size()); }
   // Index of the clone with this id, or -1 (clones are sorted by id).
   int findClone(std::uint64_t id) const;
+  // Index of the landmark of this track id, or -1.
+  int findLandmark(std::uint64_t id) const;
   bool consistent() const { return P.rows() == dim() && P.cols() == dim(); }
 };
 
@@ -84,5 +99,13 @@ void injectErrorState(const Eigen::VectorXd& dx, FilterState* s);
 
 // Removes clone k: its rows and columns leave the covariance.
 void removeClone(int k, FilterState* s);
+
+// Appends landmark l after the last landmark (before the clones) with its cross-covariance P_lx
+// (3 x dim(), the columns of the state before the insertion) and covariance P_ll; the clone
+// columns move 3 to the right.
+void insertLandmark(const Landmark& l, const Eigen::MatrixXd& P_lx, const Mat3& P_ll, FilterState* s);
+
+// Removes (marginalizes) landmark k: its rows and columns leave the covariance.
+void removeLandmark(int k, FilterState* s);
 
 }  // namespace mono_msckf

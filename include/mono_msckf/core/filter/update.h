@@ -30,6 +30,16 @@ struct ProjectedFeature {
   double gamma = 0.0;        // Mahalanobis distance r' S^-1 r
 };
 
+// The rows of a feature's system that the nullspace projection leaves out (Q1' of H_f = Q [R_f; 0]):
+// r1 = H_x dx + R_f df + n1. They determine the point; a SLAM feature is initialized from them
+// (filter/landmark_update.h).
+struct LandmarkInit {
+  std::vector<ColumnBlock> blocks;  // as the ProjectedFeature's
+  Eigen::MatrixXd H_x;              // 3 x (sum of the block widths)
+  Mat3 R_f = Mat3::Identity();      // upper triangular
+  Vec3 r = Vec3::Zero();
+};
+
 // Builds the projected system of a feature at p_f_in_w seen in clones clone_idx (window indices)
 // at normalized coordinates uv (undistorted under s.camera). False if the point is behind a camera
 // or too few rows remain.
@@ -39,9 +49,10 @@ struct ProjectedFeature {
 // sigma_px / f again (the pixel-space model, scaled by 1/f). H_theta (s.estimate_intrinsics) is
 // evaluated there too: at the measurement it would carry the measurement noise, correlated with the
 // residual, and bias the focal lengths (measured: +2 % in 20 s at 1 px noise).
+// init (optional): the three rows the projection leaves out, for a SLAM feature's initialization.
 bool buildProjectedFeature(const FilterState& s, const std::vector<int>& clone_idx,
                            const std::vector<Eigen::Vector2d>& uv, const Vec3& p_f_in_w,
-                           ProjectedFeature* out);
+                           ProjectedFeature* out, LandmarkInit* init = nullptr);
 
 // Mahalanobis test: gamma = r' (H P H' + sigma2 I)^-1 r < multiplier * chi2_0.95(rows).
 // f->gamma is NaN when S is not positive definite (the feature then fails).

@@ -62,6 +62,8 @@ class FeatureMap {
   void removeClone(std::uint64_t clone_id);
 
   const FeatureTrack* find(std::uint64_t id) const;
+  // Forgets a track (it became a SLAM feature: its observations go to the landmark from now on).
+  void erase(std::uint64_t id) { tracks_.erase(id); }
   std::size_t size() const { return tracks_.size(); }
   void clear() { tracks_.clear(); }
 

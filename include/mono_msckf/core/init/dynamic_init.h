@@ -33,7 +33,8 @@ struct DynamicInitOptions {
                                      //   caller may retry with a longer window, up to this
   double min_window_s = 1.0;         // the keyframes must span at least this
   double min_keyframe_dt_s = 0.1;    // keyframe spacing (a 20 Hz camera gives 10 Hz keyframes)
-  int max_keyframes = 26;            // max_window_s at 10 Hz
+  int max_keyframes = 26;            // max_window_s at 10 Hz; validate() requires
+                                     //   (max_keyframes - 1) * min_keyframe_dt_s >= max_window_s
   // Vision.
   double focal_px = 460.0;           // nominal focal length: pixel thresholds -> normalized units
   double pixel_noise_px = 1.0;
@@ -68,7 +69,7 @@ struct DynamicInitOptions {
   // tracks seen at the last keyframe from their first window observation.
   bool keep_window = true;
 
-  // Empty when valid, otherwise names the offending field.
+  // Empty when valid, otherwise names the offending field (or says in a sentence what is wrong).
   std::string validate() const;
 };
 
