@@ -131,18 +131,25 @@ TEST(EstimatorNees, UnobservableYawAndPositionKeepTheirUncertainty) {
   so.duration_s = 60.0;
   so.seed = 31;
   const SimData d = simulate(so);
-  for (bool fej : {true, false}) {
+  struct Variant {
+    bool fej;
+    int slam;
+  };
+  for (const Variant v : {Variant{true, 0}, Variant{true, 40}, Variant{false, 0}}) {
+    const bool fej = v.fej;
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
     eo.use_fej = fej;
+    eo.max_slam_features = v.slam;
     eo.health_monitor.enabled = false;  // the propagation-only run has no features to judge
     const GaugeStd prop = gaugeStdAfter(d, eo, false);
     const GaugeStd vis = gaugeStdAfter(d, eo, true);
     ASSERT_TRUE(prop.ok && vis.ok) << "propagation only: " << prop.why << "; visual: " << vis.why;
-    std::printf("[observability] FEJ %s, 60 s: yaw std %.4f rad with visual updates vs %.4f propagation only "
-                "(ratio %.3f); position std %.3f %.3f %.3f m (prior 1 m)\n",
-                fej ? "on " : "off", vis.yaw_rad, prop.yaw_rad, vis.yaw_rad / prop.yaw_rad, vis.pos_m.x(), vis.pos_m.y(),
-                vis.pos_m.z());
+    std::printf("[observability] FEJ %s, %d SLAM features, 60 s: yaw std %.4f rad with visual updates vs %.4f "
+                "propagation only (ratio %.3f); position std %.3f %.3f %.3f m (prior 1 m)\n",
+                fej ? "on " : "off", v.slam, vis.yaw_rad, prop.yaw_rad, vis.yaw_rad / prop.yaw_rad, vis.pos_m.x(),
+                vis.pos_m.y(), vis.pos_m.z());
     if (!fej) continue;  // printed for comparison (measured: 0.031 rad, 31 % of the prior)
+    // With SLAM features too (their Jacobians at the points' first estimates): measured 0.1003 rad.
     // Propagation alone also grows the yaw drift of the gyro bias, which the camera does observe
     // (0.1 -> 0.20 rad here); the gauge part, the prior's 0.1 rad, must remain.
     EXPECT_GE(vis.yaw_rad, 0.95 * 0.1);
