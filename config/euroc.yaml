@@ -121,8 +121,9 @@ estimator:
   max_map_features: 3000             # tracks kept at most (bounded memory) [count]
   max_features_per_update: 400       # features used in one update at most (hard cap) [count]
   max_tracked_features_per_update: 25  # still-tracked tracks at max length used per frame at most; the rest wait a frame [count]
-  max_slam_features: 0               # long tracks kept in the state as SLAM features at most; 0: off [count]
+  max_slam_features: 40              # long tracks kept in the state as SLAM features at most; 0: off [count]
   slam_max_relative_std: 0.05        # a track becomes a SLAM feature only if its point's std <= this x its distance [ratio]
+  slam_point_drift_px: 0.1           # slowly varying track error as a random walk of a SLAM point across the view [px/sqrt(frame)]
   # Triangulation
   min_parallax_rad: 0.01             # largest ray angle between two observations must exceed this [rad]
   min_depth_m: 0.2                   # point depth in every observing camera at least [m]

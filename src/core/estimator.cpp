@@ -181,6 +181,9 @@ struct Estimator::Impl {
   // Landmarks the frame does not continue are marginalized; the frame's observations of the others
   // go to landmark_obs; returns the rest, for the feature map.
   const FeatureFrame& separateLandmarkObservations(const FeatureFrame& f, EstimatorOutput* out);
+  // The random walk of slam_point_drift_px: each landmark's variance grows by (drift / f * distance)^2
+  // per frame, distance from the newest camera.
+  void addLandmarkDrift();
   // Normalized observation z of o under the filter's current calibration; false if it cannot be undistorted.
   bool observationUnderFilterCalibration(const Eigen::Vector2d& uv, const Eigen::Vector2d& px, Eigen::Vector2d* z) const;
   // Observations of the landmarks in the newest clone, gated, appended to *accepted; landmarks that
@@ -387,6 +390,17 @@ const FeatureFrame& Estimator::Impl::separateLandmarkObservations(const FeatureF
   return tracks_frame;
 }
 
+void Estimator::Impl::addLandmarkDrift() {
+  if (!(opt.slam_point_drift_px > 0.0) || state.landmarks.empty()) return;
+  const Vec3 p_cam = cameraPose(state.clones.back(), state.extrinsics).p_c_in_w;
+  const double angle = opt.pixelToNormalized(opt.slam_point_drift_px);
+  for (int k = 0; k < static_cast<int>(state.landmarks.size()); ++k) {
+    const double s = angle * (state.landmarks[k].p_in_w - p_cam).norm();
+    const int i = state.landmarkIndex(k);
+    state.P.block<3, 3>(i, i).diagonal().array() += s * s;
+  }
+}
+
 void Estimator::Impl::addLandmarkObservations(std::vector<ProjectedFeature>* accepted, std::vector<int>* drop,
                                               EstimatorOutput* out) {
   const int newest = static_cast<int>(state.clones.size()) - 1;
@@ -395,9 +409,14 @@ void Estimator::Impl::addLandmarkObservations(std::vector<ProjectedFeature>* acc
     const auto it = landmark_obs.find(state.landmarks[k].id);
     if (it == landmark_obs.end()) continue;
     Eigen::Vector2d z;
-    const bool ok = observationUnderFilterCalibration(it->second.uv_norm, it->second.px.cast<double>(), &z) &&
-                    buildLandmarkObservation(state, k, newest, z, &pf) &&
-                    passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
+    const bool built = observationUnderFilterCalibration(it->second.uv_norm, it->second.px.cast<double>(), &z) &&
+                       buildLandmarkObservation(state, k, newest, z, &pf);
+    const bool ok = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
+    if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence too
+      ++out->gate_tested;
+      out->gate_nis += pf.gamma;
+      out->gate_dof += static_cast<int>(pf.r.size());
+    }
     if (ok) {
       accepted->push_back(pf);
       ++out->slam_updates;
@@ -524,7 +543,8 @@ Health Estimator::Impl::monitorHealth(const EstimatorOutput& out, std::string* m
   FrameHealthInput in;
   in.t_s = state.imu.t_s;
   in.gate_tested = out.gate_tested;
-  in.gate_rejected = out.gate_tested - out.features_used;  // every gate-passing feature is used
+  // Every gate-passing feature and landmark observation is used.
+  in.gate_rejected = out.gate_tested - out.features_used - out.slam_updates;
   in.gate_nis = out.gate_nis;
   in.gate_dof = out.gate_dof;
   in.pos_std_m = std::sqrt(std::max(0.0, state.P.block<3, 3>(6, 6).trace()));
@@ -560,6 +580,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   t0 = Clock::now();
   augmentAtImageTime();
   features.addFrame(next_clone_id, separateLandmarkObservations(f, out));
+  addLandmarkDrift();
   ++next_clone_id;
   out->timings.augment_ms = msSince(t0);
 

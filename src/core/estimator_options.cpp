@@ -61,6 +61,7 @@ std::string EstimatorOptions::validate() const {
   if (max_tracked_features_per_update < 1) return "max_tracked_features_per_update must be >= 1";
   if (max_slam_features < 0 || max_slam_features > 200) return "max_slam_features must be in [0, 200]";
   if (!pos(slam_max_relative_std)) return "slam_max_relative_std must be > 0";
+  if (!(std::isfinite(slam_point_drift_px) && slam_point_drift_px >= 0.0)) return "slam_point_drift_px must be >= 0";
   if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
   if (!pos(min_depth_m)) return "min_depth_m must be > 0";
   if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
@@ -142,7 +143,8 @@ void EstimatorOptions::print(std::ostream& os) const {
      << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
      << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update
      << "  max_tracked_features_per_update: " << max_tracked_features_per_update
-     << "  max_slam_features: " << max_slam_features << "  slam_max_relative_std: " << slam_max_relative_std << "\n"
+     << "  max_slam_features: " << max_slam_features << "  slam_max_relative_std: " << slam_max_relative_std
+     << "  slam_point_drift_px: " << slam_point_drift_px << "\n"
      << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
      << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
      << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"

@@ -243,7 +243,7 @@ TEST(PipelineConfig, InvalidValuesAreNamed) {
       {"pruning: keyframe", "pruning: newest", "'estimator/pruning' must be one of"},
       {"max_clones: 20", "max_clones: 2", "max_clones"},
       {"dynamic_max_window_s: 2.5", "dynamic_max_window_s: 3.5", "max_window_s (3.5 s) is longer than max_keyframes"},
-      {"max_slam_features: 0", "max_slam_features: -1", "max_slam_features"},
+      {"max_slam_features: 40", "max_slam_features: -1", "max_slam_features"},
       {"gyroscope_noise_density: 1.6968e-04", "gyroscope_noise_density: -1", "gyro"},
       {"resolution: [752, 480]", "resolution: [752]", "'camera/resolution' must have 2 numbers"},
       {"intrinsics: [458.654,", "intrinsics: [abc,", "'camera/intrinsics'"},

@@ -224,7 +224,9 @@ struct SlamRuns {
 
 // seeds x 60 s of the feature simulation; long_tracks: features stay tracked up to 400 frames
 // (1 % loss per frame) instead of at most 40 (3 %), so that SLAM features outlive a track length.
-SlamRuns runSeeds(int max_slam, int seeds, bool long_tracks) {
+// data_drift_px: the simulated tracks' slowly varying error (FeatureSimOptions::track_drift_px);
+// model_drift_px: the filter's slam_point_drift_px (negative: the default).
+SlamRuns runSeeds(int max_slam, int seeds, bool long_tracks, double data_drift_px = 0.0, double model_drift_px = -1.0) {
   SlamRuns m;
   for (int k = 0; k < seeds; ++k) {
     FeatureSimOptions so;
@@ -234,10 +236,12 @@ SlamRuns runSeeds(int max_slam, int seeds, bool long_tracks) {
       so.max_track_frames = 400;
       so.track_loss_prob = 0.01;
     }
+    so.track_drift_px = data_drift_px;
     so.seed = 300 + k;
     const SimData d = simulate(so);
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
     eo.max_slam_features = max_slam;
+    if (model_drift_px >= 0.0) eo.slam_point_drift_px = model_drift_px;
     const SimRunResult r = runEstimatorOnSim(d, eo, 3000 + k, true);
     std::printf("[slam %d%s] seed %d: RMS %.4f m, NEES rot %.2f pos %.2f, back-end %.2f ms%s\n", max_slam,
                 long_tracks ? " long" : "", k, r.rms_pos_err_m, r.mean_nees_rot, r.mean_nees_pos, r.mean_total_ms,
@@ -257,14 +261,15 @@ SlamRuns runSeeds(int max_slam, int seeds, bool long_tracks) {
 constexpr double kNeesLow = 1.1, kNeesHigh = 5.8;
 }  // namespace
 
-// Long tracks: SLAM features carry a point beyond one track length; measured 0.72x the RMS of the
-// MSCKF-only filter (4 seeds), NEES 2.88 / 2.45.
+// Long tracks: SLAM features carry a point beyond one track length. Measured (4 seeds) against the
+// MSCKF-only filter: 0.79x the RMS with the default point random walk (0.1 px), 0.68x without it,
+// 0.92x with 0.3 px.
 TEST(EstimatorSlam, LongTracksAreMoreAccurateAsSlamFeaturesAndStayConsistent) {
   const SlamRuns off = runSeeds(0, 4, true);
   const SlamRuns on = runSeeds(40, 4, true);
   std::printf("long tracks, SLAM features 40 vs 0: RMS %.4f vs %.4f m (%.2fx)\n", on.rms, off.rms, on.rms / off.rms);
   EXPECT_EQ(off.diverged + on.diverged, 0);
-  EXPECT_LT(on.rms, 0.85 * off.rms);
+  EXPECT_LT(on.rms, 0.88 * off.rms);
   EXPECT_GT(on.nees_rot, kNeesLow);
   EXPECT_LT(on.nees_rot, kNeesHigh);
   EXPECT_GT(on.nees_pos, kNeesLow);
@@ -272,11 +277,29 @@ TEST(EstimatorSlam, LongTracksAreMoreAccurateAsSlamFeaturesAndStayConsistent) {
 }
 
 // Tracks of at most 40 frames: a landmark lives at most 20 frames more than an MSCKF track, so
-// little changes (measured 0.98x), and nothing gets worse.
+// little changes, and nothing gets worse.
 TEST(EstimatorSlam, ShortTracksNoWorseWithSlamFeatures) {
   const SlamRuns off = runSeeds(0, 4, false);
   const SlamRuns on = runSeeds(40, 4, false);
   std::printf("short tracks, SLAM features 40 vs 0: RMS %.4f vs %.4f m (%.2fx)\n", on.rms, off.rms, on.rms / off.rms);
   EXPECT_EQ(off.diverged + on.diverged, 0);
   EXPECT_LT(on.rms, 1.05 * off.rms);
+}
+
+// Track errors that vary along a track (a random walk of 0.1 px per frame, as a KLT track's subpixel
+// bias changing with the view): a landmark kept for hundreds of frames passes them to the pose unless
+// its point may wander as well (slam_point_drift_px). Measured (4 seeds): MSCKF only 0.0454 m, SLAM
+// features 0.0468 m (NEES 4.25 / 5.43), with the random walk 0.0395 m (3.52 / 4.16).
+TEST(EstimatorSlam, SlowlyVaryingTrackErrorsNeedThePointRandomWalk) {
+  const SlamRuns off = runSeeds(0, 4, true, 0.1, 0.0);
+  const SlamRuns raw = runSeeds(40, 4, true, 0.1, 0.0);
+  const SlamRuns walk = runSeeds(40, 4, true, 0.1, 0.1);
+  std::printf("track drift 0.1 px/frame: RMS MSCKF only %.4f m, SLAM %.4f m, SLAM with the point random walk %.4f m\n",
+              off.rms, raw.rms, walk.rms);
+  EXPECT_EQ(off.diverged + raw.diverged + walk.diverged, 0);
+  EXPECT_LT(walk.rms, 0.93 * raw.rms);
+  EXPECT_LT(walk.rms, 0.95 * off.rms);
+  EXPECT_LT(walk.nees_pos, raw.nees_pos);
+  EXPECT_LT(walk.nees_pos, kNeesHigh);
+  EXPECT_LT(walk.nees_rot, kNeesHigh);
 }

@@ -27,6 +27,7 @@ struct Track {
   int age;
   int max_age;
   Eigen::Vector2f px;
+  Eigen::Vector2d drift = Eigen::Vector2d::Zero();  // track_drift_px's random walk, normalized units
 };
 
 // Projects landmark l seen from the camera of body pose (R, p); false if not in the image.
@@ -158,7 +159,8 @@ SimData simulate(const FeatureSimOptions& o) {
         continue;
       }
       ++tr.age;
-      emit(tr, uv, false);
+      if (o.track_drift_px > 0.0) tr.drift += (o.track_drift_px / o.focal_px) * Eigen::Vector2d(N01(rng), N01(rng));
+      emit(tr, uv + tr.drift, false);
       ++tracked;
       kept.push_back(tr);
     }

@@ -37,6 +37,8 @@ struct FeatureSimOptions {
   double track_loss_prob = 0.03;            // per frame
   double outlier_prob = 0.0;                // per tracked observation: displaced by outlier_px
   double outlier_px = 20.0;                 //   in a random direction (a mismatch)
+  double track_drift_px = 0.0;              // a track error that varies along the track: a random walk
+                                            //   of this std per frame [px], zero where the track starts
   int max_track_frames = 40;                // a track ends after at most this many frames
   ImuNoise noise;                           // densities used to generate the IMU noise
   bool imu_noise = true;

@@ -68,7 +68,7 @@ struct EstimatorOutput {
   int slam_updates = 0;                             // landmark observations used in this frame's update
   int slam_dropped = 0;                             // landmarks marginalized (track lost or gate failed)
   bool zupt_applied = false;                        // a still scene pinned the velocity to zero
-  int gate_tested = 0;                              // features whose gate distance was computed
+  int gate_tested = 0;                              // features and landmark observations whose gate distance was computed
   double gate_nis = 0.0;                            //   sum of those distances r' S^-1 r
   int gate_dof = 0;                                 //   sum of their rows
   HealthStatistics health_stats;                    // the divergence monitor's window statistics

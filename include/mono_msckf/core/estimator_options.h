@@ -79,10 +79,13 @@ struct EstimatorOptions {
   int max_tracked_features_per_update = 25;     // still-tracked tracks at max length used per frame
                                                 //   at most; the rest wait for the next frame (spreads
                                                 //   the synchronized spikes: p95 6.6 -> 2.3 ms, same ATE)
-  int max_slam_features = 0;                    // SLAM features (filter/landmark_update.h) kept in the
-                                                //   state at most; 0: MSCKF features only
+  int max_slam_features = 40;                   // SLAM features (filter/landmark_update.h) kept in the
+                                                //   state at most; 0: MSCKF features only (README)
   double slam_max_relative_std = 0.05;          // a track becomes a SLAM feature only if its point's std
                                                 //   is at most this fraction of its distance
+  double slam_point_drift_px = 0.1;             // track error that varies along a track, as a random walk of
+                                                //   the point across the view [px per sqrt(frame)]: each frame
+                                                //   adds (drift / f * distance)^2 to the point's variance
 
   // --- Triangulation ----------------------------------------------------------------------------
   double min_parallax_rad = 0.01;               // largest ray angle between two observations

@@ -241,6 +241,7 @@ void readEstimator(ParamReader* r, EstimatorOptions* e) {
   r->required("estimator/max_tracked_features_per_update", &e->max_tracked_features_per_update);
   r->required("estimator/max_slam_features", &e->max_slam_features);
   r->required("estimator/slam_max_relative_std", &e->slam_max_relative_std);
+  r->required("estimator/slam_point_drift_px", &e->slam_point_drift_px);
 
   r->required("estimator/min_parallax_rad", &e->min_parallax_rad);
   r->required("estimator/min_depth_m", &e->min_depth_m);

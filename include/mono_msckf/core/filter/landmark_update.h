@@ -10,6 +10,12 @@
 //  * Updated with its observation in each new frame (buildLandmarkObservation: two rows, no
 //    nullspace), gated like an MSCKF feature.
 //  * Marginalized (removeLandmark) when its track is lost or an observation fails the gate.
+//  * Allowed to wander: each frame adds (slam_point_drift_px / f * distance)^2 to the point's
+//    variance. A track's error is not white: KLT's subpixel bias changes with the view, and a corner
+//    may not be a fixed point (an occlusion T-junction). An MSCKF window re-triangulates its point and
+//    absorbs most of such an error, but a landmark kept for hundreds of frames would pass it to the
+//    pose. Measured without the random walk: over-confident on the rendered motions (NEES up to 20)
+//    and on the feature simulation with such errors (test_landmark_update).
 //
 // Representation: a world point with an additive error. An anchored inverse depth would have to be
 // re-anchored whenever its anchor clone leaves the window (every max_clones frames); landmarks here
