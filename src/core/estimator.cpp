@@ -1,5 +1,6 @@
 #include "mono_msckf/core/estimator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -414,7 +415,9 @@ void Estimator::Impl::addLandmarkObservations(std::vector<ProjectedFeature>* acc
     const bool ok = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
     if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence too
       ++out->gate_tested;
-      out->gate_nis += pf.gamma;
+      // Capped at the gate: an MSCKF feature's outlier observation fails its triangulation before
+      // any gate, a landmark's reaches it, and one 20 px outlier would dominate the window's NIS.
+      out->gate_nis += std::min(pf.gamma, opt.chi2_multiplier * chi2(2));
       out->gate_dof += static_cast<int>(pf.r.size());
     }
     if (ok) {
