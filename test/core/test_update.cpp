@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "mono_msckf/core/filter/chi2.h"
+#include "mono_msckf/core/filter/landmark_update.h"
 #include "mono_msckf/core/filter/measurement.h"
 #include "mono_msckf/core/filter/update.h"
 #include "support/camera_fixtures.h"
@@ -148,6 +149,79 @@ TEST_P(UpdateWithAndWithoutIntrinsics, CompressedEqualsUncompressed) {
     EXPECT_LT((moved - dx_ref.segment<8>(pr.s.intrinsicIndex())).norm(), 1e-12);
     EXPECT_GT(dx_ref.segment<8>(pr.s.intrinsicIndex()).norm(), 1e-6);
   }
+}
+
+TEST_P(UpdateWithAndWithoutIntrinsics, BlockSparseUpdateEqualsTheDenseOne) {
+  // Fewer rows than columns: ekfUpdate skips the QR and forms P H' and H P H' block by block.
+  std::mt19937 rng(4);
+  const Problem pr = randomProblem(rng, 12, 5, GetParam());
+  int rows = 0;
+  for (const auto& f : pr.features) rows += static_cast<int>(f.r.size());
+  ASSERT_LT(rows, pr.s.dim() - kImuErrorDim);
+  Eigen::MatrixXd P_ref;
+  Eigen::VectorXd dx_ref;
+  referenceUpdate(pr, &P_ref, &dx_ref);
+  FilterState s = pr.s;
+  UpdateOptions uo;
+  uo.sigma2 = kSigma * kSigma;
+  UpdateStats st;
+  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  EXPECT_EQ(st.rows_after_qr, rows);
+  const double eP = (s.P - P_ref).norm() / P_ref.norm();
+  const Eigen::Vector3d dp = s.clones[5].p_b_in_w - pr.s.clones[5].p_b_in_w;
+  const Eigen::Vector3d dp_ref = dx_ref.segment<3>(pr.s.cloneIndex(5) + 3);
+  std::printf("[update] block-sparse, %d rows over %d columns: relative difference to the dense update P %.2e, "
+              "clone position %.2e\n", rows, s.dim(), eP, (dp - dp_ref).norm() / dp_ref.norm());
+  EXPECT_LT(eP, 1e-9);
+  EXPECT_GT(dp_ref.norm(), 1e-6);
+  EXPECT_LT((dp - dp_ref).norm(), 1e-9 * dp_ref.norm() + 1e-15);
+  EXPECT_EQ(s.P, s.P.transpose());
+}
+
+TEST_P(UpdateWithAndWithoutIntrinsics, CompressedFeaturesWithLandmarkRowsEqualTheDenseUpdate) {
+  // MSCKF rows outnumbering their columns are QR-compressed on their own; landmark observations
+  // join uncompressed. Together they must still give the straight EKF update.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> N(0.0, 1.0);
+  Problem pr = randomProblem(rng, 12, 40, GetParam());
+  for (int k = 0; k < 4; ++k) {
+    Landmark l;
+    l.id = 100 + k;
+    l.p_in_w = Vec3(0.4 * N(rng), 0.4 * N(rng), 4.0 + N(rng));
+    l.p_in_w_fej = l.p_in_w;
+    const int at = pr.s.cloneStart();
+    const Eigen::MatrixXd A = 0.05 * Eigen::MatrixXd::Random(3, pr.s.dim());
+    const Eigen::MatrixXd P_lx = A * pr.s.P;
+    const Mat3 P_ll = A * pr.s.P * A.transpose() + 1e-4 * Mat3::Identity();
+    insertLandmark(l, P_lx, P_ll, &pr.s);
+    for (ProjectedFeature& f : pr.features) shiftColumns(at, 3, &f.blocks);
+  }
+  const int newest = static_cast<int>(pr.s.clones.size()) - 1;
+  for (int k = 0; k < 4; ++k) {
+    Eigen::Vector2d z;
+    ASSERT_TRUE(project(pr.s.clones[newest], pr.s.extrinsics, pr.s.landmarks[k].p_in_w, &z));
+    ProjectedFeature pf;
+    ASSERT_TRUE(buildLandmarkObservation(pr.s, k, newest, z + 3.0 * kSigma * Eigen::Vector2d(N(rng), N(rng)), &pf));
+    pr.features.push_back(pf);
+  }
+  Eigen::MatrixXd P_ref;
+  Eigen::VectorXd dx_ref;
+  referenceUpdate(pr, &P_ref, &dx_ref);
+  FilterState s = pr.s;
+  UpdateOptions uo;
+  uo.sigma2 = kSigma * kSigma;
+  UpdateStats st;
+  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  const int feature_cols = (GetParam() ? 8 : 0) + 6 + 6 * newest + 6;  // extrinsics, intrinsics, clones
+  EXPECT_EQ(st.rows_after_qr, feature_cols + 8);  // compressed feature rows + 4 x 2 landmark rows
+  const double eP = (s.P - P_ref).norm() / P_ref.norm();
+  const Vec3 dl = s.landmarks[2].p_in_w - pr.s.landmarks[2].p_in_w;
+  const Vec3 dl_ref = dx_ref.segment<3>(pr.s.landmarkIndex(2));
+  std::printf("[update] %d feature and landmark rows -> %d: relative difference to the dense update P %.2e, "
+              "landmark %.2e\n", st.rows_stacked, st.rows_after_qr, eP, (dl - dl_ref).norm() / dl_ref.norm());
+  EXPECT_LT(eP, 1e-9);
+  EXPECT_GT(dl_ref.norm(), 1e-6);
+  EXPECT_LT((dl - dl_ref).norm(), 1e-9 * dl_ref.norm());
 }
 
 INSTANTIATE_TEST_SUITE_P(Update, UpdateWithAndWithoutIntrinsics, ::testing::Bool());

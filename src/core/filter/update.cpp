@@ -121,29 +121,16 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
   *rc = qtr.head(k);
 }
 
-bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
-                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
-  const int nc = static_cast<int>(T.cols());
-  const int k = upper_triangular && T.rows() == T.cols() ? nc : -1;
-  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
-  const int rows = static_cast<int>(T.rows());
-  Eigen::MatrixXd PHt(P->rows(), rows);
-  if (k == nc) {
-    PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
-  } else {
-    PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
-  }
-  Eigen::MatrixXd S(rows, rows);
-  if (k == nc) {
-    S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
-  } else {
-    S.noalias() = T * PHt.middleRows(c0, nc);
-  }
-  S.diagonal().array() += sigma2;
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(S);  // in place: S = L L'
+namespace {
+
+// Given PHt = P H' and S = H P H' + sigma2 I (lower triangle used, overwritten), applies the EKF
+// update. With X = L^-1 (P H')' (S = L L'):  K S K' = X' X and dx = K r = X' (L^-1 r). One
+// triangular solve and a symmetric rank-k update instead of forming K: about half the flops of the
+// textbook form.
+bool correctWithGain(const Eigen::MatrixXd& PHt, Eigen::MatrixXd* S, const Eigen::VectorXd& r, Eigen::MatrixXd* P,
+                     Eigen::VectorXd* dx) {
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(*S);  // in place: S = L L'
   if (llt.info() != Eigen::Success) return false;
-  // With X = L^-1 (P H')':  K S K' = X' X and dx = K r = X' (L^-1 r). One triangular solve and a
-  // symmetric rank-k update instead of forming K: about half the flops of the textbook form.
   Eigen::MatrixXd X = PHt.transpose();
   llt.matrixL().solveInPlace(X);
   Eigen::VectorXd y = r;
@@ -155,6 +142,140 @@ bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0
   return true;
 }
 
+// A feature's blocks with neighbours merged ([index, index + width) runs that touch become one):
+// fewer, wider products.
+struct MergedBlock {
+  int index, width, col;  // col: first column of the run in the feature's compact H
+};
+
+void mergeBlocks(const std::vector<ColumnBlock>& blocks, std::vector<MergedBlock>* out) {
+  out->clear();
+  int col = 0;
+  for (const ColumnBlock& b : blocks) {
+    if (!out->empty() && out->back().index + out->back().width == b.index && out->back().col + out->back().width == col)
+      out->back().width += b.width;
+    else
+      out->push_back(MergedBlock{b.index, b.width, col});
+    col += b.width;
+  }
+}
+
+// The update without stacking H: each feature's rows are nonzero only on its blocks, so P H' and
+// H P H' are sums of block products (flops ~ nnz(H) instead of rows x state dimension); the result
+// equals the dense one.
+bool blockSparseCorrection(const std::vector<const ProjectedFeature*>& features, int rows, double sigma2,
+                           Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
+  const int n = static_cast<int>(P->rows());
+  std::vector<std::vector<MergedBlock>> merged(features.size());
+  for (std::size_t f = 0; f < features.size(); ++f) mergeBlocks(features[f]->blocks, &merged[f]);
+  Eigen::MatrixXd PHt = Eigen::MatrixXd::Zero(n, rows);
+  Eigen::VectorXd r(rows);
+  for (std::size_t f = 0, row = 0; f < features.size(); row += features[f]->r.size(), ++f) {
+    const int fr = static_cast<int>(features[f]->r.size());
+    r.segment(row, fr) = features[f]->r;
+    for (const MergedBlock& b : merged[f])
+      PHt.middleCols(row, fr).noalias() += P->middleCols(b.index, b.width) * features[f]->H.middleCols(b.col, b.width).transpose();
+  }
+  // Lower triangle of S, a block row at a time: S(f, 0..f) = H_f (P H')(blocks of f, 0..f).
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(rows, rows);
+  for (std::size_t f = 0, row = 0; f < features.size(); row += features[f]->r.size(), ++f) {
+    const int fr = static_cast<int>(features[f]->r.size());
+    const int upto = static_cast<int>(row) + fr;
+    for (const MergedBlock& b : merged[f])
+      S.block(row, 0, fr, upto).noalias() += features[f]->H.middleCols(b.col, b.width) * PHt.block(b.index, 0, b.width, upto);
+  }
+  S.diagonal().array() += sigma2;
+  return correctWithGain(PHt, &S, r, P, dx);
+}
+
+}  // namespace
+
+bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
+  const int nc = static_cast<int>(T.cols());
+  const bool triangular = upper_triangular && T.rows() == T.cols();
+  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
+  const int rows = static_cast<int>(T.rows());
+  Eigen::MatrixXd PHt(P->rows(), rows);
+  if (triangular) {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
+  } else {
+    PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
+  }
+  Eigen::MatrixXd S(rows, rows);
+  if (triangular) {
+    S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
+  } else {
+    S.noalias() = T * PHt.middleRows(c0, nc);
+  }
+  S.diagonal().array() += sigma2;
+  return correctWithGain(PHt, &S, r, P, dx);
+}
+
+namespace {
+
+// The features that touch no landmark column (MSCKF features: extrinsics, intrinsics, clones),
+// stacked over the union of their columns and QR-compressed into one system when they have more
+// rows than that union has columns. Landmark observations (2 rows over ~23 columns each) would
+// widen the union by 3 columns per landmark and gain nothing from a QR: they are left out.
+// False: nothing to compress (fewer rows than columns).
+bool compressFeatureRows(const std::vector<ProjectedFeature>& features, const FilterState& s, const UpdateOptions& opt,
+                         std::vector<const ProjectedFeature*>* rest, ProjectedFeature* compressed, UpdateStats* st) {
+  const int l0 = s.landmarkStart(), l1 = s.cloneStart();
+  std::vector<int> compact(s.dim(), -1);  // state column -> column of the stacked system, -1: unused
+  std::vector<const ProjectedFeature*> group;
+  int rows = 0;
+  for (const ProjectedFeature& f : features) {
+    const bool on_landmark = std::any_of(f.blocks.begin(), f.blocks.end(),
+                                         [&](const ColumnBlock& b) { return b.index < l1 && b.index + b.width > l0; });
+    if (on_landmark) {
+      rest->push_back(&f);
+      continue;
+    }
+    group.push_back(&f);
+    rows += static_cast<int>(f.r.size());
+    for (const ColumnBlock& b : f.blocks) std::fill(compact.begin() + b.index, compact.begin() + b.index + b.width, 0);
+  }
+  compressed->blocks.clear();
+  int cols = 0;
+  for (int c = 0; c < s.dim(); ++c) {
+    if (compact[c] < 0) continue;
+    compact[c] = cols++;
+    if (!compressed->blocks.empty() && compressed->blocks.back().index + compressed->blocks.back().width == c)
+      ++compressed->blocks.back().width;
+    else
+      compressed->blocks.push_back(ColumnBlock{c, 1});
+  }
+  if (rows <= cols) {
+    rest->insert(rest->end(), group.begin(), group.end());
+    return false;
+  }
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, cols);
+  Eigen::VectorXd r(rows);
+  int row = 0;
+  for (const ProjectedFeature* f : group) {
+    const int fr = static_cast<int>(f->r.size());
+    int col = 0;
+    for (const ColumnBlock& b : f->blocks) {
+      H.block(row, compact[b.index], fr, b.width) = f->H.middleCols(col, b.width);
+      col += b.width;
+    }
+    r.segment(row, fr) = f->r;
+    row += fr;
+  }
+  bool sparse = opt.qr == QrMethod::kSparse;
+  if (opt.qr == QrMethod::kAuto && rows >= opt.sparse_min_rows) {
+    const double nnz = static_cast<double>((H.array() != 0.0).count());
+    sparse = nnz / (static_cast<double>(rows) * cols) < opt.max_density_for_sparse;
+  }
+  if (sparse) compressSparse(H, r, &compressed->H, &compressed->r); else compressDense(H, r, &compressed->H, &compressed->r);
+  st->used_sparse_qr = sparse;
+  st->rows_after_qr += static_cast<int>(compressed->r.size()) - rows;
+  return true;
+}
+
+}  // namespace
+
 bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOptions& opt, FilterState* s,
                UpdateStats* stats) {
   UpdateStats st;
@@ -162,43 +283,13 @@ bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOption
     if (stats) *stats = st;
     return false;
   }
-  // The stacked matrix skips the IMU block: the camera does not observe it directly.
-  const int c0 = kImuErrorDim;  // first non-IMU column (extrinsics, intrinsics, t_d or the first clone)
-  const int n_non_imu = s->dim() - c0;
-  int rows = 0;
-  for (const auto& f : features) rows += static_cast<int>(f.r.size());
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, n_non_imu);
-  Eigen::VectorXd r(rows);
-  int row = 0;
-  for (const auto& f : features) {
-    const int fr = static_cast<int>(f.r.size());
-    int col = 0;
-    for (const ColumnBlock& b : f.blocks) {
-      H.block(row, b.index - c0, fr, b.width) = f.H.block(0, col, fr, b.width);
-      col += b.width;
-    }
-    r.segment(row, fr) = f.r;
-    row += fr;
-  }
-  st.rows_stacked = rows;
-
-  Eigen::MatrixXd T;
-  Eigen::VectorXd rc;
-  if (rows > n_non_imu) {
-    bool sparse = opt.qr == QrMethod::kSparse;
-    if (opt.qr == QrMethod::kAuto && rows >= opt.sparse_min_rows) {
-      const double nnz = static_cast<double>((H.array() != 0.0).count());
-      sparse = nnz / (static_cast<double>(rows) * n_non_imu) < opt.max_density_for_sparse;
-    }
-    if (sparse) compressSparse(H, r, &T, &rc); else compressDense(H, r, &T, &rc);
-    st.used_sparse_qr = sparse;
-  } else {
-    T = std::move(H);
-    rc = std::move(r);
-  }
-  st.rows_after_qr = static_cast<int>(T.rows());
+  for (const auto& f : features) st.rows_stacked += static_cast<int>(f.r.size());
+  st.rows_after_qr = st.rows_stacked;
+  std::vector<const ProjectedFeature*> systems;
+  ProjectedFeature compressed;
+  if (compressFeatureRows(features, *s, opt, &systems, &compressed, &st)) systems.push_back(&compressed);
   Eigen::VectorXd dx;
-  const bool ok = kalmanCorrection(T, rc, c0, opt.sigma2, &s->P, &dx, rows > n_non_imu);
+  const bool ok = blockSparseCorrection(systems, st.rows_after_qr, opt.sigma2, &s->P, &dx);
   if (ok) injectErrorState(dx, s);
   if (stats) *stats = st;
   return ok;

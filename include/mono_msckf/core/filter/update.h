@@ -78,9 +78,12 @@ struct UpdateStats {
   bool used_sparse_qr = false;
 };
 
-// Stacks the features, compresses with QR when there are more rows than active columns, applies
-// the EKF update to P and injects the correction into the nominal state. False when nothing
-// was updated (no rows, or the innovation covariance was not positive definite).
+// Applies the EKF update of the features to P and injects the correction into the nominal state.
+// The features that touch no landmark (MSCKF features) are stacked over the union of their columns
+// and QR-compressed when they have more rows than it has columns; landmark observations (2 rows
+// over ~23 of ~250 columns) are not. Nothing is stacked to full width: P H' and H P H' are formed
+// block by block from each system's compact H, which gives the dense update in fewer flops.
+// False when nothing was updated (no rows, or the innovation covariance was not positive definite).
 bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOptions& opt, FilterState* s,
                UpdateStats* stats);
 
