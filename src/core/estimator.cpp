@@ -383,11 +383,11 @@ const FeatureFrame& Estimator::Impl::separateLandmarkObservations(const FeatureF
     if (state.findLandmark(o.id) < 0) tracks_frame.features.push_back(o);
     else if (o.uv_norm.allFinite()) landmark_obs.emplace(o.id, o);  // a duplicate id keeps the first
   }
-  for (int k = static_cast<int>(state.landmarks.size()) - 1; k >= 0; --k) {
-    if (landmark_obs.count(state.landmarks[k].id)) continue;
-    removeLandmark(k, &state);  // its track ended: the information stays in the other states
-    ++out->slam_dropped;
-  }
+  std::vector<int> ended;  // tracks that ended: their information stays in the other states
+  for (int k = 0; k < static_cast<int>(state.landmarks.size()); ++k)
+    if (!landmark_obs.count(state.landmarks[k].id)) ended.push_back(k);
+  removeLandmarks(ended, &state);
+  out->slam_dropped += static_cast<int>(ended.size());
   return tracks_frame;
 }
 
@@ -535,7 +535,7 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   const auto t_up = Clock::now();
   UpdateStats stats;
   if (!accepted.empty()) ekfUpdate(accepted, upd, &state, &stats);
-  for (auto k = drop.rbegin(); k != drop.rend(); ++k) removeLandmark(*k, &state);  // descending indices
+  removeLandmarks(drop, &state);
   out->slam_dropped += static_cast<int>(drop.size());
   out->slam_features = static_cast<int>(state.landmarks.size());
   out->timings.update_ms = msSince(t_up) + build_ms;  // Jacobians, nullspace, gate, QR, EKF

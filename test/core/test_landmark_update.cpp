@@ -89,6 +89,20 @@ TEST(LandmarkState, InsertGoesBeforeTheClonesAndRemoveRestoresTheCovariance) {
   ASSERT_EQ(s.landmarks.size(), 1u);
   EXPECT_EQ(s.landmarks[0].id, 42u);
   EXPECT_TRUE((s.P.block<3, 3>(s.landmarkIndex(0), s.landmarkIndex(0)).isApprox(P_ll)));
+  // Several at once (one copy) equal one at a time.
+  for (std::uint64_t id : {50u, 51u, 52u}) {
+    l.id = id;
+    insertLandmark(l, Eigen::MatrixXd::Random(3, s.dim()) * 1e-3, randomSpd(3, 0.1), &s);
+  }
+  FilterState one_by_one = s;
+  removeLandmark(3, &one_by_one);
+  removeLandmark(1, &one_by_one);
+  removeLandmark(0, &one_by_one);
+  removeLandmarks({1, 3, 0}, &s);
+  ASSERT_EQ(s.landmarks.size(), 1u);
+  EXPECT_EQ(s.landmarks[0].id, 51u);
+  EXPECT_EQ(s.P, one_by_one.P);
+  EXPECT_EQ(s.dim(), one_by_one.dim());
 }
 
 // H of a landmark observation against central differences of its residual, over every column it

@@ -1,6 +1,8 @@
 #include "mono_msckf/core/filter/state.h"
 
 #include <algorithm>
+#include <utility>
+#include <vector>
 
 namespace mono_msckf {
 
@@ -55,27 +57,40 @@ void injectErrorState(const Eigen::VectorXd& dx, FilterState* s) {
 }
 
 namespace {
-// Removes rows and columns [i, i + width) of P in place.
-void removeBlock(int i, int width, Eigen::MatrixXd* P) {
+// Removes the rows and columns of the blocks (sorted, disjoint) from P with one copy: the kept runs
+// of indices are copied pairwise into a new matrix.
+void removeBlocks(const std::vector<std::pair<int, int>>& blocks, Eigen::MatrixXd* P) {
   const int n = static_cast<int>(P->rows());
-  const int tail = n - i - width;
-  // Shift the trailing rows/cols up/left in place, then shrink.
-  if (tail > 0) {
-    P->block(i, 0, tail, n) = P->block(i + width, 0, tail, n).eval();
-    P->block(0, i, n, tail) = P->block(0, i + width, n, tail).eval();
+  std::vector<std::pair<int, int>> keep;  // [begin, length) runs of kept indices
+  int at = 0, removed = 0;
+  for (const auto& b : blocks) {
+    if (b.first > at) keep.emplace_back(at, b.first - at);
+    at = b.first + b.second;
+    removed += b.second;
   }
-  P->conservativeResize(n - width, n - width);
+  if (at < n) keep.emplace_back(at, n - at);
+  Eigen::MatrixXd Q(n - removed, n - removed);
+  for (int r = 0, qr = 0; r < static_cast<int>(keep.size()); qr += keep[r].second, ++r)
+    for (int c = 0, qc = 0; c < static_cast<int>(keep.size()); qc += keep[c].second, ++c)
+      Q.block(qr, qc, keep[r].second, keep[c].second) = P->block(keep[r].first, keep[c].first, keep[r].second, keep[c].second);
+  *P = std::move(Q);
 }
 }  // namespace
 
 void removeClone(int k, FilterState* s) {
-  removeBlock(s->cloneIndex(k), 6, &s->P);
+  removeBlocks({{s->cloneIndex(k), 6}}, &s->P);
   s->clones.erase(s->clones.begin() + k);
 }
 
-void removeLandmark(int k, FilterState* s) {
-  removeBlock(s->landmarkIndex(k), 3, &s->P);
-  s->landmarks.erase(s->landmarks.begin() + k);
+void removeLandmark(int k, FilterState* s) { removeLandmarks({k}, s); }
+
+void removeLandmarks(std::vector<int> ks, FilterState* s) {
+  if (ks.empty()) return;
+  std::sort(ks.begin(), ks.end());
+  std::vector<std::pair<int, int>> blocks;
+  for (int k : ks) blocks.emplace_back(s->landmarkIndex(k), 3);
+  removeBlocks(blocks, &s->P);
+  for (auto k = ks.rbegin(); k != ks.rend(); ++k) s->landmarks.erase(s->landmarks.begin() + *k);
 }
 
 void insertLandmark(const Landmark& l, const Eigen::MatrixXd& P_lx, const Mat3& P_ll, FilterState* s) {
