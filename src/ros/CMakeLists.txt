@@ -8,7 +8,8 @@ set(MONO_MSCKF_ROS_COMMON_SOURCES
   ${PROJECT_SOURCE_DIR}/src/ros/ros_param_source.cpp
   ${PROJECT_SOURCE_DIR}/src/ros/adapter_options.cpp
   ${PROJECT_SOURCE_DIR}/src/ros/conversions.cpp
-  ${PROJECT_SOURCE_DIR}/src/ros/imu_stream_check.cpp)
+  ${PROJECT_SOURCE_DIR}/src/ros/imu_stream_check.cpp
+  ${PROJECT_SOURCE_DIR}/src/ros/imu_intake.cpp)
 
 # The adapters need the front-end and the estimator implementations (issues 3 and 4); until both
 # are in the tree only the messages and the common code are built.

@@ -28,10 +28,8 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
-  imu_check_.setTimeOptions(ros_.timeGuard());
-  imu_check_.setRate(config_.imu_rate_hz);
   image_time_.setOptions(ros_.timeGuard());
-  inbox_.setCapacity(static_cast<std::size_t>(ros_.imu_inbox_capacity));
+  imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
 
   features_pub_ = nh.advertise<ImageFeatures>("features", 50);
   it_.reset(new image_transport::ImageTransport(nh));
@@ -58,7 +56,7 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
 
 void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
   if (!running_) return;
-  inbox_.push(imuFromMsg(*msg));
+  imu_.push(imuFromMsg(*msg));
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
   processReadyLocked();
@@ -75,18 +73,10 @@ void ImageProcessorNodelet::gyroBiasCallback(const geometry_msgs::Vector3Stamped
 }
 
 void ImageProcessorNodelet::drainImuLocked() {
-  inbox_.drain(&batch_);
-  const std::size_t lost = inbox_.takeOverflow();
-  if (lost > 0) {
-    imu_inbox_overflow_ += lost;
+  const std::size_t lost = imu_.drain([this](const ImuStreamCheck::Result& r) { handleImuLocked(r); });
+  if (lost > 0)
     NODELET_ERROR_THROTTLE(1.0, "IMU inbox full (the front-end stalled?): %zu oldest samples dropped, %zu in total",
-                           lost, imu_inbox_overflow_);
-  }
-  for (const ImuSample& s : batch_) {
-    checked_.clear();
-    imu_check_.push(s, &checked_);
-    for (const ImuStreamCheck::Result& r : checked_) handleImuLocked(r);
-  }
+                           lost, imu_.overflowTotal());
 }
 
 void ImageProcessorNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
@@ -103,7 +93,7 @@ void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg)
     imageLocked(msg);
   }
   // IMU that arrived while the image was processed and found the mutex taken.
-  while (!inbox_.empty()) {
+  while (imu_.waiting()) {
     std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
     if (!lock.owns_lock()) break;  // the holder drains it
     processReadyLocked();
@@ -145,15 +135,15 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
     switch (r.verdict) {
       case V::kJumpBack:
         // The IMU stream usually shows the same jump first and has restarted the front-end already.
-        if (imu_check_.restarts() == imu_restarts_seen_) restartLocked("image " + r.message);
+        if (imu_.check().restarts() == imu_restarts_seen_) restartLocked("image " + r.message);
         else NODELET_WARN("image %s", r.message.c_str());
-        imu_restarts_seen_ = imu_check_.restarts();
+        imu_restarts_seen_ = imu_.check().restarts();
         break;
       case V::kJumpAhead:
         // A camera outage with the IMU going on: the front-end drops its stale tracks itself
         // (frontend/max_frame_gap_s).
         NODELET_WARN("image %s", r.message.c_str());
-        imu_restarts_seen_ = imu_check_.restarts();
+        imu_restarts_seen_ = imu_.check().restarts();
         break;
       case V::kNotIncreasing:
       case V::kNonFinite:
@@ -188,7 +178,7 @@ void ImageProcessorNodelet::processReadyLocked() {
     drainImuLocked();
     if (pending_.empty()) return;
     const PendingImage& p = pending_.front();
-    const bool covered = imu_check_.hasStamp() && imu_check_.lastStamp() >= p.t_s;
+    const bool covered = imu_.check().hasStamp() && imu_.check().lastStamp() >= p.t_s;
     const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;
     if (!covered && !waited_enough) return;
     if (!covered)

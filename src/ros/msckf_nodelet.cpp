@@ -49,10 +49,8 @@ void MsckfNodelet::onInit() {
   config_.print(os);
   NODELET_INFO("configuration:\n%s", os.str().c_str());
 
-  imu_check_.setTimeOptions(ros_.timeGuard());
-  imu_check_.setRate(config_.imu_rate_hz);
   frame_time_.setOptions(ros_.timeGuard());
-  inbox_.setCapacity(static_cast<std::size_t>(ros_.imu_inbox_capacity));
+  imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
   // One gyro reading's variance: continuous density^2 times the sample rate.
   gyro_var_ = config_.estimator.propagator.noise.gyro_noise_density * config_.estimator.propagator.noise.gyro_noise_density *
               config_.imu_rate_hz;
@@ -85,25 +83,17 @@ void MsckfNodelet::onInit() {
 
 void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
   if (!running_) return;
-  inbox_.push(imuFromMsg(*msg));
+  imu_.push(imuFromMsg(*msg));
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
   drainImuLocked();
 }
 
 void MsckfNodelet::drainImuLocked() {
-  inbox_.drain(&batch_);
-  const std::size_t lost = inbox_.takeOverflow();
-  if (lost > 0) {
-    imu_inbox_overflow_ += lost;
+  const std::size_t lost = imu_.drain([this](const ImuStreamCheck::Result& r) { handleImuLocked(r); });
+  if (lost > 0)
     NODELET_ERROR_THROTTLE(1.0, "IMU inbox full (the filter stalled?): %zu oldest samples dropped, %zu in total", lost,
-                           imu_inbox_overflow_);
-  }
-  for (const ImuSample& s : batch_) {
-    checked_.clear();
-    imu_check_.push(s, &checked_);
-    for (const ImuStreamCheck::Result& r : checked_) handleImuLocked(r);
-  }
+                           imu_.overflowTotal());
 }
 
 void MsckfNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
@@ -115,7 +105,7 @@ void MsckfNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
   last_gyro_ = s.gyro_rad_s;
   std::string warning;
   if (!estimator_->addImu(s, &warning)) {
-    imu_check_.countDropped();
+    imu_.countDropped();
     NODELET_WARN_THROTTLE(1.0, "IMU sample at %.6f refused: %s", s.t_s, warning.c_str());
   } else if (!warning.empty()) {
     NODELET_WARN_THROTTLE(1.0, "IMU: %s", warning.c_str());
@@ -131,7 +121,7 @@ void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
     featuresLocked(msg);
   }
   // IMU that arrived while the frame was processed and found the mutex taken.
-  while (!inbox_.empty()) {
+  while (imu_.waiting()) {
     std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
     if (!lock.owns_lock()) break;  // the holder drains it
     drainImuLocked();
@@ -158,20 +148,20 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
         // features lag behind it by the front-end's latency, seconds of data at 5x play).
         // Frames of the old timeline that arrived after that reset are forgotten (queued for IMU that
         // will never come, they would make the new frames look out of order).
-        if (imu_check_.restarts() == imu_restarts_seen_) {
+        if (imu_.check().restarts() == imu_restarts_seen_) {
           resetLocked("features " + r.message);
         } else if (!estimator_->restartFrameTimeline()) {
           resetLocked("features " + r.message + " (filter initialized on stale frames)");
         } else {
           NODELET_WARN("features %s: frames of the old timeline forgotten", r.message.c_str());
         }
-        imu_restarts_seen_ = imu_check_.restarts();
+        imu_restarts_seen_ = imu_.check().restarts();
         break;
       case V::kJumpAhead:
         // Frames missing for a while (camera outage, frames dropped upstream under load) while the IMU
         // went on: the filter propagates across, nothing to reset.
         NODELET_WARN("features %s", r.message.c_str());
-        imu_restarts_seen_ = imu_check_.restarts();
+        imu_restarts_seen_ = imu_.check().restarts();
         break;
       case V::kNotIncreasing:
       case V::kNonFinite:
@@ -381,17 +371,17 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("SLAM features", have_output_ ? last_output_.slam_features : 0);
   stat.add("health", have_output_ ? last_output_.health_message : std::string("no frame yet"));
   stat.add("imu samples", imu_count_);
-  stat.add("imu dropped", imu_check_.dropped());
-  stat.add("imu missing (gaps)", imu_check_.missing());
+  stat.add("imu dropped", imu_.check().dropped());
+  stat.add("imu missing (gaps)", imu_.check().missing());
   stat.add("frames in", frames_in_);
   stat.add("frames out", frames_out_);
   stat.add("frames dropped", frames_dropped_);
   stat.add("frames missing upstream", frames_missing_);
   stat.add("resets", resets_);
   stat.add("divergences", divergences_);
-  stat.add("imu wild stamps dropped", imu_check_.wild());
-  stat.add("imu timeline restarts", imu_check_.restarts());
-  stat.add("imu inbox overflow", imu_inbox_overflow_);
+  stat.add("imu wild stamps dropped", imu_.check().wild());
+  stat.add("imu timeline restarts", imu_.check().restarts());
+  stat.add("imu inbox overflow", imu_.overflowTotal());
   stat.add("frames degraded", frames_degraded_);
   if (have_output_ && last_output_.health_stats.gate_judged) {
     stat.add("gate reject fraction (window)", last_output_.health_stats.gate_reject_fraction);

@@ -33,7 +33,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
-#include "mono_msckf/ros/imu_stream_check.h"
+#include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/sequence_reader.h"
 #include "mono_msckf/ros/trajectory_writer.h"
 
@@ -239,27 +239,26 @@ class Prefetcher {
   std::thread thread_;
 };
 
-// Every IMU sample through the nodelets' stream check (lone wild stamps dropped, the stream kept),
+// Every IMU sample through the nodelets' intake and stream checks (lone wild stamps dropped, the stream kept),
 // then in stamp order: the runner merges IMU and images by stamp, as the nodelets see them.
-std::vector<ImuSample> cleanImu(const std::vector<ImuSample>& raw, ImuStreamCheck* check,
+std::vector<ImuSample> cleanImu(const std::vector<ImuSample>& raw, ImuIntake* intake,
                                 const std::function<void(const std::string&)>& warn) {
   std::vector<ImuSample> clean;
   clean.reserve(raw.size());
-  std::vector<ImuStreamCheck::Result> out;
+  const auto keep = [&](const ImuStreamCheck::Result& r) {
+    if (!r.message.empty()) warn(r.message);
+    if (r.action != ImuStreamCheck::Action::kDrop) clean.push_back(r.sample);
+  };
   for (const ImuSample& s : raw) {
-    out.clear();
-    check->push(s, &out);
-    for (const ImuStreamCheck::Result& r : out) {
-      if (!r.message.empty()) warn(r.message);
-      if (r.action != ImuStreamCheck::Action::kDrop) clean.push_back(r.sample);
-    }
+    intake->push(s);
+    intake->drain(keep);
   }
   std::stable_sort(clean.begin(), clean.end(), [](const ImuSample& a, const ImuSample& b) { return a.t_s < b.t_s; });
   std::vector<ImuSample> ordered;
   ordered.reserve(clean.size());
   for (const ImuSample& s : clean) {
     if (!ordered.empty() && !(s.t_s > ordered.back().t_s)) {
-      check->countDropped();
+      intake->countDropped();
       continue;
     }
     ordered.push_back(s);
@@ -291,8 +290,8 @@ class OfflineRun {
       return fail(error);
     frontend_ = makeFrontend(cfg_);
     estimator_ = makeEstimator(cfg_);
-    check_.setRate(cfg_.imu_rate_hz);
-    imu_ = cleanImu(reader_->imu(), &check_, [this](const std::string& w) { warn(w); });
+    intake_.configure(reader_->imu().size() + 1, TimeGuardOptions(), cfg_.imu_rate_hz);
+    imu_ = cleanImu(reader_->imu(), &intake_, [this](const std::string& w) { warn(w); });
     std::printf("input: %s: %zu images, %zu IMU samples (%zu usable)\n", reader_->describe().c_str(),
                 reader_->numImages(), reader_->imu().size(), imu_.size());
     return true;
@@ -372,7 +371,7 @@ class OfflineRun {
     const double rtf = wall_s_ > 0.0 ? data_s / wall_s_ : 0.0;
     std::printf("frames: %zu processed, %zu refused or unreadable; IMU: %zu fed, %zu dropped (%zu lone wild stamps); "
                 "filter resets: %zu\n",
-                frames_, frames_bad_, imu_fed_, check_.dropped() + imu_refused_, check_.wild(), resets_);
+                frames_, frames_bad_, imu_fed_, intake_.check().dropped() + imu_refused_, intake_.check().wild(), resets_);
     std::printf("trajectory: %zu poses -> %s/trajectory.tum, trajectory.csv; timing -> %s/timing.csv\n", traj_.lines(),
                 args_.out.c_str(), args_.out.c_str());
     std::printf("health: %zu frames degraded (health monitor)\n", frames_degraded_);
@@ -597,7 +596,7 @@ class OfflineRun {
   double start_stamp_ = -1e300;
   bool started_ = false;
   std::size_t skipped_images_ = 0;
-  ImuStreamCheck check_;
+  ImuIntake intake_;
   std::vector<ImuSample> imu_;
   std::size_t next_imu_fe_ = 0;  // the front-end's IMU cursor (next_imu_: the estimator's)
   std::size_t next_imu_ = 0, imu_fed_ = 0, imu_refused_ = 0, frames_ = 0, frames_bad_ = 0, resets_ = 0;

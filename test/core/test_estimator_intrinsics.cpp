@@ -255,5 +255,7 @@ TEST(OnlineIntrinsics, ImplausibleEstimateIsResetAndCounted) {
   EXPECT_GE(r.intrinsics_resets, 1);
   EXPECT_LE(std::fabs(r.final_camera_parameters[0] / t[0] - 1.0), eo.max_focal_change);
   EXPECT_GT(r.frames, 50);
-  if (r.diverged) EXPECT_FALSE(r.message.empty());
+  if (r.diverged) {
+    EXPECT_FALSE(r.message.empty());
+  }
 }

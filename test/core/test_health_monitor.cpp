@@ -138,7 +138,9 @@ TEST(HealthMonitor, PositionStdGrowthIsMeasuredOverItsWindow) {
   // Growing 0.05 m/s: fine, and the growth is only reported once the window is covered.
   for (int i = 0; i < 60; ++i, t += kFrameDt) {
     h = m.addFrame(frameAt(t, 1.0, 0, 0.05 + 0.05 * t), &msg, &st);
-    if (i == 30) EXPECT_FALSE(st.pos_growth_valid);
+    if (i == 30) {
+      EXPECT_FALSE(st.pos_growth_valid);
+    }
   }
   EXPECT_EQ(h, Health::kOk);
   EXPECT_TRUE(st.pos_growth_valid);

@@ -3,7 +3,7 @@
 //
 // Threading: like MsckfNodelet, multi-threaded handles and ONE mutex (mutex_) that guards the
 // Frontend and all state; image callbacks hold it for their whole body, IMU callbacks hand their
-// sample over through an ImuInbox and take mutex_ only if it is free (see imu_inbox.h). An image waits (at most
+// sample over through the ImuIntake and take mutex_ only if it is free (see imu_intake.h). An image waits (at most
 // ros/max_imu_wait_s, at most ros/image_queue_size images) until the IMU covers its timestamp, so
 // the gyro prediction sees the same samples as in the offline runner whatever the thread timing.
 #pragma once
@@ -25,8 +25,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/adapter_options.h"
-#include "mono_msckf/ros/imu_inbox.h"
-#include "mono_msckf/ros/imu_stream_check.h"
+#include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -56,21 +55,18 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   void restartLocked(const std::string& why);
 
   std::mutex mutex_;
-  ImuInbox inbox_;
-  std::vector<ImuSample> batch_;
+  ImuIntake imu_;
   PipelineConfig config_;
   AdapterOptions ros_;
   std::unique_ptr<Frontend> frontend_;
   std::atomic<bool> running_{false};
 
-  ImuStreamCheck imu_check_;
-  std::vector<ImuStreamCheck::Result> checked_;
   TimeGuard<PendingImage> image_time_;
   std::vector<TimeGuard<PendingImage>::Released> released_;
   std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the image stream
   std::deque<PendingImage> pending_;
   std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, restarts_ = 0, frontend_errors_ = 0;
-  std::size_t imu_inbox_overflow_ = 0, images_processed_ = 0;
+  std::size_t images_processed_ = 0;
 
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Subscriber image_sub_;

@@ -2,8 +2,8 @@
 //
 // Threading: subscriptions use the nodelet's multi-threaded handles; ONE mutex (mutex_) guards the
 // Estimator and all adapter state below. Features, reset-service and diagnostics callbacks hold it
-// for their whole body; IMU callbacks hand their sample over through an ImuInbox and take mutex_
-// only if it is free (imu_inbox.h), so an IMU callback never blocks a manager thread behind a
+// for their whole body; IMU callbacks hand their sample over through the ImuIntake and take mutex_
+// only if it is free (imu_intake.h), so an IMU callback never blocks a manager thread behind a
 // filter update. The Estimator itself is never touched without mutex_.
 #pragma once
 
@@ -25,8 +25,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/ros/adapter_options.h"
-#include "mono_msckf/ros/imu_inbox.h"
-#include "mono_msckf/ros/imu_stream_check.h"
+#include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/time_guard.h"
 
 namespace mono_msckf {
@@ -59,15 +58,12 @@ class MsckfNodelet : public nodelet::Nodelet {
   void publishImuRateOdomLocked();
 
   std::mutex mutex_;
-  ImuInbox inbox_;
-  std::vector<ImuSample> batch_;
+  ImuIntake imu_;
   PipelineConfig config_;
   AdapterOptions ros_;
   std::unique_ptr<Estimator> estimator_;
   std::atomic<bool> running_{false};  // false when the configuration was invalid: the nodelet stays inert
 
-  ImuStreamCheck imu_check_;
-  std::vector<ImuStreamCheck::Result> checked_;
   TimeGuard<ImageFeaturesConstPtr> frame_time_;
   std::vector<TimeGuard<ImageFeaturesConstPtr>::Released> released_frames_;
   std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the feature stream
@@ -77,7 +73,7 @@ class MsckfNodelet : public nodelet::Nodelet {
 
   // Counters for diagnostics and logs.
   std::size_t imu_count_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, imu_inbox_overflow_ = 0, frames_degraded_ = 0;
+  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, frames_degraded_ = 0;
   std::string divergence_message_;  // the newest divergence, shown on /diagnostics (see noteDivergenceLocked)
   ros::WallTime divergence_wall_;
   static constexpr double kDivergenceReportS = 5.0;
