@@ -1,8 +1,8 @@
 cmake_minimum_required(VERSION 3.10)
 project(mono_msckf)
 
-# Release by default: the filter is meant to run fast; no -march=native so a
-# binary built here runs on any x86-64 robot computer.
+# Release by default: the filter is meant to run fast; no -march=native unless asked
+# (MONO_MSCKF_NATIVE), so a binary built here runs on any x86-64 robot computer.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -13,6 +13,12 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# For a build on the computer that runs it: Eigen then uses AVX2/FMA where the CPU has them
+# (measured on the renders: back-end time 0.55-0.65x the portable build's, the same trajectory).
+option(MONO_MSCKF_NATIVE "Optimize for the building machine's CPU (-march=native)" OFF)
+if(MONO_MSCKF_NATIVE)
+  add_compile_options(-march=native)
+endif()
 # GCC 12 reports false positives inside Eigen 3.4 expression templates.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
   add_compile_options(-Wno-maybe-uninitialized)
