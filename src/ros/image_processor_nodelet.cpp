@@ -28,7 +28,7 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
-  image_time_.setOptions(ros_.timeGuard());
+  image_time_.setTimeOptions(ros_.timeGuard());
   imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
 
   features_pub_ = nh.advertise<ImageFeatures>("features", 50);
@@ -129,38 +129,29 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
     return;
   }
   released_.clear();
-  image_time_.push(p, p.t_s, &released_);
-  using V = TimeGuard<PendingImage>::Verdict;
+  image_time_.push(p, p.t_s, imu_.check().restarts(), config_.camera.rate_hz, &released_);
+  using A = FrameStampCheck<PendingImage>::Action;
   for (const auto& r : released_) {
-    switch (r.verdict) {
-      case V::kJumpBack:
-        // The IMU stream usually shows the same jump first and has restarted the front-end already.
-        if (imu_.check().restarts() == imu_restarts_seen_) restartLocked("image " + r.message);
-        else NODELET_WARN("image %s", r.message.c_str());
-        imu_restarts_seen_ = imu_.check().restarts();
+    switch (r.action) {
+      case A::kRestart:
+        restartLocked("image " + r.message);
         break;
-      case V::kJumpAhead:
-        // A camera outage with the IMU going on: the front-end drops its stale tracks itself
-        // (frontend/max_frame_gap_s).
+      case A::kAfterImuRestart:
         NODELET_WARN("image %s", r.message.c_str());
-        imu_restarts_seen_ = imu_.check().restarts();
         break;
-      case V::kNotIncreasing:
-      case V::kNonFinite:
-      case V::kWildStamp:
+      case A::kDrop:
         ++images_dropped_;
         NODELET_WARN_THROTTLE(1.0, "image %s (a bag whose record order differs from its stamps?)", r.message.c_str());
         continue;
-      case V::kOk: {
-        const int missing = image_time_.missingBefore(config_.camera.rate_hz);
-        if (missing > 0 && r.t_s == image_time_.last()) {
-          frames_missing_ += static_cast<std::size_t>(missing);
+      case A::kUse:
+        // A jump ahead is a camera outage with the IMU going on: the front-end drops its stale
+        // tracks itself (frontend/max_frame_gap_s).
+        if (!r.message.empty()) NODELET_WARN("image %s", r.message.c_str());
+        if (r.missing > 0)
           NODELET_WARN("%d image(s) missing before %.3f (gap %.3f s; %zu in total): dropped by the subscriber queue "
                        "or the driver",
-                       missing, r.t_s, image_time_.lastGap(), frames_missing_);
-        }
+                       r.missing, r.t_s, r.gap_s, image_time_.missing());
         break;
-      }
     }
     pending_.push_back(r.item);
   }

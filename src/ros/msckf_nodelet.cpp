@@ -49,7 +49,7 @@ void MsckfNodelet::onInit() {
   config_.print(os);
   NODELET_INFO("configuration:\n%s", os.str().c_str());
 
-  frame_time_.setOptions(ros_.timeGuard());
+  frame_time_.setTimeOptions(ros_.timeGuard());
   imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
   // One gyro reading's variance: continuous density^2 times the sample rate.
   gyro_var_ = config_.estimator.propagator.noise.gyro_noise_density * config_.estimator.propagator.noise.gyro_noise_density *
@@ -139,45 +139,35 @@ void MsckfNodelet::featuresLocked(const ImageFeaturesConstPtr& msg) {
     return;
   }
   released_frames_.clear();
-  frame_time_.push(msg, t, &released_frames_);
-  using V = TimeGuard<ImageFeaturesConstPtr>::Verdict;
+  frame_time_.push(msg, t, imu_.check().restarts(), config_.camera.rate_hz, &released_frames_);
+  using A = FrameStampCheck<ImageFeaturesConstPtr>::Action;
   for (const auto& r : released_frames_) {
-    switch (r.verdict) {
-      case V::kJumpBack:
-        // The IMU stream usually shows the same jump first and has reset the filter already (the
-        // features lag behind it by the front-end's latency, seconds of data at 5x play).
-        // Frames of the old timeline that arrived after that reset are forgotten (queued for IMU that
-        // will never come, they would make the new frames look out of order).
-        if (imu_.check().restarts() == imu_restarts_seen_) {
-          resetLocked("features " + r.message);
-        } else if (!estimator_->restartFrameTimeline()) {
+    switch (r.action) {
+      case A::kRestart:
+        resetLocked("features " + r.message);
+        break;
+      case A::kAfterImuRestart:
+        // The IMU stream showed the jump first and reset the filter (the features lag behind it by
+        // the front-end's latency, seconds of data at 5x play). Frames of the old timeline that
+        // arrived after that reset are forgotten (queued for IMU that will never come, they would
+        // make the new frames look out of order).
+        if (!estimator_->restartFrameTimeline())
           resetLocked("features " + r.message + " (filter initialized on stale frames)");
-        } else {
+        else
           NODELET_WARN("features %s: frames of the old timeline forgotten", r.message.c_str());
-        }
-        imu_restarts_seen_ = imu_.check().restarts();
         break;
-      case V::kJumpAhead:
-        // Frames missing for a while (camera outage, frames dropped upstream under load) while the IMU
-        // went on: the filter propagates across, nothing to reset.
-        NODELET_WARN("features %s", r.message.c_str());
-        imu_restarts_seen_ = imu_.check().restarts();
-        break;
-      case V::kNotIncreasing:
-      case V::kNonFinite:
-      case V::kWildStamp:
+      case A::kDrop:
         ++frames_dropped_;
         NODELET_WARN_THROTTLE(1.0, "features %s", r.message.c_str());
         continue;
-      case V::kOk: {
-        const int missing = frame_time_.missingBefore(config_.camera.rate_hz);
-        if (missing > 0 && r.t_s == frame_time_.last()) {
-          frames_missing_ += static_cast<std::size_t>(missing);
+      case A::kUse:
+        // A jump ahead: frames missing for a while (camera outage, frames dropped upstream under
+        // load) while the IMU went on; the filter propagates across, nothing to reset.
+        if (!r.message.empty()) NODELET_WARN("features %s", r.message.c_str());
+        if (r.missing > 0)
           NODELET_WARN("%d frame(s) missing before %.3f (gap %.3f s): dropped upstream (queue full or camera)",
-                       missing, r.t_s, frame_time_.lastGap());
-        }
+                       r.missing, r.t_s, r.gap_s);
         break;
-      }
     }
     processFeaturesLocked(r.item, r.t_s);
   }
@@ -376,7 +366,7 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("frames in", frames_in_);
   stat.add("frames out", frames_out_);
   stat.add("frames dropped", frames_dropped_);
-  stat.add("frames missing upstream", frames_missing_);
+  stat.add("frames missing upstream", frame_time_.missing());
   stat.add("resets", resets_);
   stat.add("divergences", divergences_);
   stat.add("imu wild stamps dropped", imu_.check().wild());

@@ -1,11 +1,14 @@
 // The stream checks shared by both nodelets and the offline runner: drops, lone wild stamps, a
-// confirmed jump of the timeline, gaps, counters; and the bounded IMU inbox.
+// confirmed jump of the timeline, gaps, counters; the bounded IMU inbox, the intake that joins the
+// two, and the frame streams' stamp check.
 #include <cmath>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "mono_msckf/ros/frame_stamp_check.h"
 #include "mono_msckf/ros/imu_inbox.h"
+#include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/imu_stream_check.h"
 
 using namespace mono_msckf;
@@ -159,4 +162,100 @@ TEST(ImuInbox, BoundedDropsTheOldestAndCountsThem) {
   EXPECT_DOUBLE_EQ(out.front().t_s, 150 * 0.005);  // the newest 100 kept, in order
   EXPECT_DOUBLE_EQ(out.back().t_s, 249 * 0.005);
   EXPECT_TRUE(inbox.empty());
+}
+
+TEST(ImuIntake, DrainsThroughTheChecksAndCountsTheOverflow) {
+  ImuIntake intake;
+  intake.configure(100, TimeGuardOptions(), 200.0);
+  for (int k = 0; k < 150; ++k) intake.push(at(10.0 + k * 0.005));
+  intake.push(at(10.0 + 149 * 0.005));  // a duplicate stamp
+  EXPECT_TRUE(intake.waiting());
+  std::vector<double> used;
+  int drops = 0;
+  const auto handle = [&](const ImuStreamCheck::Result& r) {
+    if (r.action == Action::kDrop) ++drops;
+    else used.push_back(r.sample.t_s);
+  };
+  EXPECT_EQ(intake.drain(handle), 51u);  // 151 pushed into 100 places
+  EXPECT_FALSE(intake.waiting());
+  EXPECT_EQ(intake.drain(handle), 0u);
+  EXPECT_EQ(intake.overflowTotal(), 51u);
+  ASSERT_EQ(used.size(), 99u);  // the newest 100, less the duplicate
+  EXPECT_EQ(drops, 1);
+  EXPECT_EQ(intake.check().dropped(), 1u);
+  EXPECT_DOUBLE_EQ(used.front(), 10.0 + 51 * 0.005);
+}
+
+namespace {
+using FrameCheck = FrameStampCheck<int>;
+using FrameAction = FrameCheck::Action;
+
+std::vector<FrameCheck::Result> pushFrame(FrameCheck* c, int id, double t, std::size_t imu_restarts) {
+  std::vector<FrameCheck::Result> out;
+  c->push(id, t, imu_restarts, 20.0, &out);
+  return out;
+}
+}  // namespace
+
+TEST(FrameStampCheck, GapsDropsAndJumpsBackWithAndWithoutTheImu) {
+  FrameCheck c;
+  int id = 0;
+  for (int k = 0; k < 5; ++k) {
+    const auto r = pushFrame(&c, id++, 100.0 + 0.05 * k, 0);
+    ASSERT_EQ(r.size(), 1u);
+    EXPECT_EQ(r[0].action, FrameAction::kUse);
+    EXPECT_TRUE(r[0].message.empty());
+    EXPECT_EQ(r[0].missing, 0);
+  }
+  auto r = pushFrame(&c, id++, 100.35, 0);  // 100.25 and 100.30 never came
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].action, FrameAction::kUse);
+  EXPECT_EQ(r[0].missing, 2);
+  EXPECT_NEAR(r[0].gap_s, 0.15, 1e-9);
+  r = pushFrame(&c, id++, 100.35, 0);  // duplicate
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].action, FrameAction::kDrop);
+  EXPECT_FALSE(r[0].message.empty());
+  EXPECT_EQ(c.missing(), 2u);
+
+  // The bag loops: the first frame of the confirmed earlier timeline restarts the consumer...
+  std::vector<FrameCheck::Result> all;
+  for (int k = 0; k < 5; ++k)
+    for (auto& x : pushFrame(&c, id++, 50.0 + 0.05 * k, 0)) all.push_back(x);
+  ASSERT_EQ(all.size(), 5u);  // held until confirmed, then released: none lost
+  EXPECT_EQ(all[0].action, FrameAction::kRestart);
+  EXPECT_EQ(all[0].item, 7);
+  EXPECT_FALSE(all[0].message.empty());
+  for (std::size_t k = 1; k < all.size(); ++k) EXPECT_EQ(all[k].action, FrameAction::kUse);
+
+  // ...unless the IMU stream restarted for the same jump (its restart count moved).
+  all.clear();
+  for (int k = 0; k < 5; ++k)
+    for (auto& x : pushFrame(&c, id++, 10.0 + 0.05 * k, 1)) all.push_back(x);
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all[0].action, FrameAction::kAfterImuRestart);
+  // A later jump back without a further IMU restart is the consumer's to answer again.
+  all.clear();
+  for (int k = 0; k < 5; ++k)
+    for (auto& x : pushFrame(&c, id++, 1.0 + 0.05 * k, 1)) all.push_back(x);
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all[0].action, FrameAction::kRestart);
+}
+
+TEST(FrameStampCheck, OutageIsUsedWithAMessageAndALoneWildStampDropped) {
+  FrameCheck c;
+  for (int k = 0; k < 5; ++k) pushFrame(&c, k, 100.0 + 0.05 * k, 0);
+  EXPECT_TRUE(pushFrame(&c, 5, 1100.0, 0).empty());  // held
+  auto r = pushFrame(&c, 6, 100.25, 0);              // the stream goes on: the held one was wild
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].action, FrameAction::kDrop);
+  EXPECT_EQ(r[0].item, 5);
+  EXPECT_EQ(r[1].action, FrameAction::kUse);
+  std::vector<FrameCheck::Result> all;
+  for (int k = 0; k < 5; ++k)
+    for (auto& x : pushFrame(&c, 10 + k, 103.0 + 0.05 * k, 0)) all.push_back(x);
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all[0].action, FrameAction::kUse);  // an outage: nothing to restart
+  EXPECT_FALSE(all[0].message.empty());
+  EXPECT_EQ(all[0].missing, 0);  // a confirmed jump is not counted as missing frames
 }

@@ -26,7 +26,7 @@
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_intake.h"
-#include "mono_msckf/ros/time_guard.h"
+#include "mono_msckf/ros/frame_stamp_check.h"
 
 namespace mono_msckf {
 
@@ -61,11 +61,10 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   std::unique_ptr<Frontend> frontend_;
   std::atomic<bool> running_{false};
 
-  TimeGuard<PendingImage> image_time_;
-  std::vector<TimeGuard<PendingImage>::Released> released_;
-  std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the image stream
+  FrameStampCheck<PendingImage> image_time_;
+  std::vector<FrameStampCheck<PendingImage>::Result> released_;
   std::deque<PendingImage> pending_;
-  std::size_t images_in_ = 0, images_dropped_ = 0, frames_missing_ = 0, restarts_ = 0, frontend_errors_ = 0;
+  std::size_t images_in_ = 0, images_dropped_ = 0, restarts_ = 0, frontend_errors_ = 0;
   std::size_t images_processed_ = 0;
 
   std::unique_ptr<image_transport::ImageTransport> it_;

@@ -26,7 +26,7 @@
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_intake.h"
-#include "mono_msckf/ros/time_guard.h"
+#include "mono_msckf/ros/frame_stamp_check.h"
 
 namespace mono_msckf {
 
@@ -64,16 +64,15 @@ class MsckfNodelet : public nodelet::Nodelet {
   std::unique_ptr<Estimator> estimator_;
   std::atomic<bool> running_{false};  // false when the configuration was invalid: the nodelet stays inert
 
-  TimeGuard<ImageFeaturesConstPtr> frame_time_;
-  std::vector<TimeGuard<ImageFeaturesConstPtr>::Released> released_frames_;
-  std::size_t imu_restarts_seen_ = 0;  // IMU timeline restarts already answered for the feature stream
+  FrameStampCheck<ImageFeaturesConstPtr> frame_time_;
+  std::vector<FrameStampCheck<ImageFeaturesConstPtr>::Result> released_frames_;
   Vec3 last_gyro_ = Vec3::Zero();
   double gyro_var_ = 0.0;  // variance of one gyro reading [rad^2/s^2]
   nav_msgs::Path path_;
 
   // Counters for diagnostics and logs.
   std::size_t imu_count_ = 0, frames_in_ = 0, frames_out_ = 0, frames_dropped_ = 0;
-  std::size_t frames_missing_ = 0, resets_ = 0, divergences_ = 0, frames_degraded_ = 0;
+  std::size_t resets_ = 0, divergences_ = 0, frames_degraded_ = 0;
   std::string divergence_message_;  // the newest divergence, shown on /diagnostics (see noteDivergenceLocked)
   ros::WallTime divergence_wall_;
   static constexpr double kDivergenceReportS = 5.0;
