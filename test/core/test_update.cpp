@@ -93,6 +93,32 @@ void referenceUpdate(const Problem& pr, Eigen::MatrixXd* P, Eigen::VectorXd* dx)
   // Joseph form as the reference.
   *P = IKH * pr.s.P * IKH.transpose() + kSigma * kSigma * K * K.transpose();
 }
+
+// The production entry point (ekfUpdate, default options but the problem's noise) on *s.
+bool productionUpdate(const Problem& pr, FilterState* s, UpdateStats* st) {
+  UpdateOptions uo;
+  uo.sigma2 = kSigma * kSigma;
+  return ekfUpdate(pr.features, uo, s, st);
+}
+
+// The production update beside the reference one on the same problem.
+struct UpdateComparison {
+  bool ok = false;
+  FilterState s;       // after ekfUpdate
+  UpdateStats st;
+  Eigen::VectorXd dx_ref;
+  double eP = 0.0;     // |P - P_ref| / |P_ref|
+};
+
+UpdateComparison compareWithReference(const Problem& pr) {
+  UpdateComparison c;
+  Eigen::MatrixXd P_ref;
+  referenceUpdate(pr, &P_ref, &c.dx_ref);
+  c.s = pr.s;
+  c.ok = productionUpdate(pr, &c.s, &c.st);
+  c.eP = (c.s.P - P_ref).norm() / P_ref.norm();
+  return c;
+}
 }  // namespace
 
 class UpdateWithAndWithoutIntrinsics : public ::testing::TestWithParam<bool> {};
@@ -138,10 +164,8 @@ TEST_P(UpdateWithAndWithoutIntrinsics, CompressedEqualsUncompressed) {
   }
   // The full production entry point (auto choice, injection) gives the same covariance.
   FilterState s = pr.s;
-  UpdateOptions uo;
-  uo.sigma2 = kSigma * kSigma;
   UpdateStats st;
-  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  ASSERT_TRUE(productionUpdate(pr, &s, &st));
   EXPECT_LT((s.P - P_ref).norm() / P_ref.norm(), 1e-9);
   EXPECT_LT((s.clones[3].p_b_in_w - pr.s.clones[3].p_b_in_w - dx_ref.segment<3>(pr.s.cloneIndex(3) + 3)).norm(), 1e-12);
   if (GetParam()) {  // the intrinsics block is injected additively
@@ -158,16 +182,13 @@ TEST_P(UpdateWithAndWithoutIntrinsics, BlockSparseUpdateEqualsTheDenseOne) {
   int rows = 0;
   for (const auto& f : pr.features) rows += static_cast<int>(f.r.size());
   ASSERT_LT(rows, pr.s.dim() - kImuErrorDim);
-  Eigen::MatrixXd P_ref;
-  Eigen::VectorXd dx_ref;
-  referenceUpdate(pr, &P_ref, &dx_ref);
-  FilterState s = pr.s;
-  UpdateOptions uo;
-  uo.sigma2 = kSigma * kSigma;
-  UpdateStats st;
-  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  const UpdateComparison c = compareWithReference(pr);
+  ASSERT_TRUE(c.ok);
+  const FilterState& s = c.s;
+  const UpdateStats& st = c.st;
+  const Eigen::VectorXd& dx_ref = c.dx_ref;
   EXPECT_EQ(st.rows_after_qr, rows);
-  const double eP = (s.P - P_ref).norm() / P_ref.norm();
+  const double eP = c.eP;
   const Eigen::Vector3d dp = s.clones[5].p_b_in_w - pr.s.clones[5].p_b_in_w;
   const Eigen::Vector3d dp_ref = dx_ref.segment<3>(pr.s.cloneIndex(5) + 3);
   std::printf("[update] block-sparse, %d rows over %d columns: relative difference to the dense update P %.2e, "
@@ -204,17 +225,14 @@ TEST_P(UpdateWithAndWithoutIntrinsics, CompressedFeaturesWithLandmarkRowsEqualTh
     ASSERT_TRUE(buildLandmarkObservation(pr.s, k, newest, z + 3.0 * kSigma * Eigen::Vector2d(N(rng), N(rng)), &pf));
     pr.features.push_back(pf);
   }
-  Eigen::MatrixXd P_ref;
-  Eigen::VectorXd dx_ref;
-  referenceUpdate(pr, &P_ref, &dx_ref);
-  FilterState s = pr.s;
-  UpdateOptions uo;
-  uo.sigma2 = kSigma * kSigma;
-  UpdateStats st;
-  ASSERT_TRUE(ekfUpdate(pr.features, uo, &s, &st));
+  const UpdateComparison c = compareWithReference(pr);
+  ASSERT_TRUE(c.ok);
+  const FilterState& s = c.s;
+  const UpdateStats& st = c.st;
+  const Eigen::VectorXd& dx_ref = c.dx_ref;
   const int feature_cols = (GetParam() ? 8 : 0) + 6 + 6 * newest + 6;  // extrinsics, intrinsics, clones
   EXPECT_EQ(st.rows_after_qr, feature_cols + 8);  // compressed feature rows + 4 x 2 landmark rows
-  const double eP = (s.P - P_ref).norm() / P_ref.norm();
+  const double eP = c.eP;
   const Vec3 dl = s.landmarks[2].p_in_w - pr.s.landmarks[2].p_in_w;
   const Vec3 dl_ref = dx_ref.segment<3>(pr.s.landmarkIndex(2));
   std::printf("[update] %d feature and landmark rows -> %d: relative difference to the dense update P %.2e, "
