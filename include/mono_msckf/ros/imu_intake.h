@@ -23,7 +23,7 @@ class ImuIntake {
   bool waiting() { return !inbox_.empty(); }
   // Checks every waiting sample, oldest first, and calls handle for each one the checks release.
   // Returns the samples the full inbox dropped since the last drain (the caller logs them;
-  // overflowTotal() counts them all).
+  // overflowTotal() counts them all). Not re-entrant: handle must not drain.
   std::size_t drain(const Handler& handle);
 
   const ImuStreamCheck& check() const { return check_; }

@@ -87,6 +87,7 @@ void removeLandmark(int k, FilterState* s) { removeLandmarks({k}, s); }
 void removeLandmarks(std::vector<int> ks, FilterState* s) {
   if (ks.empty()) return;
   std::sort(ks.begin(), ks.end());
+  ks.erase(std::unique(ks.begin(), ks.end()), ks.end());
   std::vector<std::pair<int, int>> blocks;
   for (int k : ks) blocks.emplace_back(s->landmarkIndex(k), 3);
   removeBlocks(blocks, &s->P);

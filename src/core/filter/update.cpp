@@ -152,7 +152,7 @@ void mergeBlocks(const std::vector<ColumnBlock>& blocks, std::vector<MergedBlock
   out->clear();
   int col = 0;
   for (const ColumnBlock& b : blocks) {
-    if (!out->empty() && out->back().index + out->back().width == b.index && out->back().col + out->back().width == col)
+    if (!out->empty() && out->back().index + out->back().width == b.index)
       out->back().width += b.width;
     else
       out->push_back(MergedBlock{b.index, b.width, col});
@@ -257,14 +257,14 @@ bool compressFeatureRows(const std::vector<ProjectedFeature>& features, const Fi
     const int fr = static_cast<int>(f->r.size());
     int col = 0;
     for (const ColumnBlock& b : f->blocks) {
-      H.block(row, compact[b.index], fr, b.width) = f->H.middleCols(col, b.width);
+      H.block(row, compact[b.index], fr, b.width) += f->H.middleCols(col, b.width);  // as the block products add
       col += b.width;
     }
     r.segment(row, fr) = f->r;
     row += fr;
   }
   bool sparse = opt.qr == QrMethod::kSparse;
-  if (opt.qr == QrMethod::kAuto && rows >= opt.sparse_min_rows) {
+  if (opt.qr == QrMethod::kAuto && rows >= opt.sparse_min_rows) {  // density over the features' own columns
     const double nnz = static_cast<double>((H.array() != 0.0).count());
     sparse = nnz / (static_cast<double>(rows) * cols) < opt.max_density_for_sparse;
   }

@@ -107,7 +107,7 @@ void insertLandmark(const Landmark& l, const Eigen::MatrixXd& P_lx, const Mat3& 
 
 // Removes (marginalizes) landmark k: its rows and columns leave the covariance.
 void removeLandmark(int k, FilterState* s);
-// Removes the landmarks at these indices (any order, no repeats) with one copy of the covariance.
+// Removes the landmarks at these indices (any order; a repeat counts once) with one copy of the covariance.
 void removeLandmarks(std::vector<int> ks, FilterState* s);
 
 }  // namespace mono_msckf

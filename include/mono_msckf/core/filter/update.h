@@ -64,7 +64,7 @@ enum class QrMethod { kAuto, kDense, kSparse };
 struct UpdateOptions {
   double sigma2 = 1.0 / (460.0 * 460.0);   // variance of one normalized image coordinate
   QrMethod qr = QrMethod::kAuto;
-  // kAuto: SPQR when the stacked matrix has at least this many rows AND is sparser than
+  // kAuto: SPQR when the stacked MSCKF rows (over their own columns) are at least this many AND sparser than
   // max_density_for_sparse; dense Householder otherwise. bench_backend: dense Householder was
   // 3-8x faster than SPQR at every measured size (150-2400 rows, 66-186 columns; MSCKF stacks are
   // only block-sparse), so SPQR is kept for stacks beyond anything measured.
