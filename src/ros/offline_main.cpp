@@ -249,10 +249,8 @@ std::vector<ImuSample> cleanImu(const std::vector<ImuSample>& raw, ImuIntake* in
     if (!r.message.empty()) warn(r.message);
     if (r.action != ImuStreamCheck::Action::kDrop) clean.push_back(r.sample);
   };
-  for (const ImuSample& s : raw) {
-    intake->push(s);
-    intake->drain(keep);
-  }
+  for (const ImuSample& s : raw) intake->push(s);  // the intake holds them all (its capacity: raw.size() + 1)
+  intake->drain(keep);
   std::stable_sort(clean.begin(), clean.end(), [](const ImuSample& a, const ImuSample& b) { return a.t_s < b.t_s; });
   std::vector<ImuSample> ordered;
   ordered.reserve(clean.size());
