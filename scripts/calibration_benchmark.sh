@@ -12,7 +12,6 @@ R=${1:?render dir}; OUT=${2:?out dir}; CFG=${3:-$ROOT/config/euroc.yaml}
 PY="${MONO_MSCKF_VENV:-$ROOT/.venv}/bin/python"
 export PATH=/usr/bin:$PATH PYTHONPATH="$ROOT/scripts${PYTHONPATH:+:$PYTHONPATH}"
 mkdir -p "$R" "$OUT"
-sed 's/^  estimate_intrinsics: true/  estimate_intrinsics: false/' "$CFG" > "$OUT/intrinsics_fixed.yaml"
 rows="$OUT/results.tsv"
 printf 'folder\tintrinsics\tate_m\tfx_err_pct\tfy_err_pct\tcx_err_px\tcy_err_px\tbackend_median_ms\n' > "$rows"
 for m in ${MOTIONS:-V1_02_medium V1_03_difficult MH_04_difficult V2_01_easy}; do for s in ${SEEDS:-1 2 3}; do for kind in exact calib; do
@@ -22,9 +21,9 @@ for m in ${MOTIONS:-V1_02_medium V1_03_difficult MH_04_difficult V2_01_easy}; do
       --duration "${DURATION:-60}" --still 3 --seed "$s" "${extra[@]}" --no-bag --no-progress --out "$d" > "$d.simulate.log" 2>&1 \
       || { echo "render failed: $d (see $d.simulate.log)" >&2; continue; }
   for intr in estimated fixed; do
-    cfg="$CFG"; [ "$intr" = fixed ] && cfg="$OUT/intrinsics_fixed.yaml"
+    set_intr=(); [ "$intr" = fixed ] && set_intr=(--set estimator/estimate_intrinsics=false)
     o="$OUT/${m}_s${s}_${kind}_$intr"; mkdir -p "$o"
-    "$ROOT/scripts/offline" --input "$d" --out "$o" --config "$cfg" --quiet > "$o/offline.log" 2>&1
+    "$ROOT/scripts/offline" --input "$d" --out "$o" --config "$CFG" "${set_intr[@]}" --quiet > "$o/offline.log" 2>&1
     ate=$("$PY" -m mono_msckf_tools.evaluate --est "$o/trajectory.tum" --gt "$d/mav0/state_groundtruth_estimate0/data.csv" 2>&1 \
           | sed -n 's/^ATE_RMSE_M=//p' | tail -1)
     errs=$("$PY" - "$d/simulation.json" "$o/offline.log" <<'EOF'

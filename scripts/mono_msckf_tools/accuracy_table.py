@@ -12,7 +12,6 @@ import re
 import statistics
 import subprocess
 import sys
-import tempfile
 
 from . import nees as nees_mod
 from .evaluate import evaluate
@@ -22,22 +21,13 @@ DEFAULT_SEQUENCES = ["V1_02_medium", "V1_03_difficult", "V2_01_easy", "MH_04_dif
 PAPER_TABLE4 = {"V1_02_medium": 0.089, "V1_03_difficult": 0.134, "V2_01_easy": 0.097, "MH_04_difficult": 0.394}
 
 
-def gate_off_config(config):
-    """A copy of the config with the ORB gate disabled (the paper's Table 1 baseline)."""
-    text = open(config).read()
-    new, n = re.subn(r"(orb_gate:[^\n]*\n\s+enabled:\s*)true", r"\1false", text)
-    if n != 1:
-        raise RuntimeError(f"{config}: could not find orb_gate/enabled")
-    fd, path = tempfile.mkstemp(suffix=".yaml", dir=os.path.dirname(os.path.abspath(config)))
-    with os.fdopen(fd, "w") as f:
-        f.write(new)
-    return path
-
-
-def run_sequence(seq_dir, out_dir, config):
+def run_sequence(seq_dir, out_dir, config, overrides=()):
+    """overrides: "section/key=value" strings, passed as --set (e.g. the gate-off baseline)."""
     os.makedirs(out_dir, exist_ok=True)
     cmd = [os.path.join(ROOT, "scripts", "offline"), "--input", seq_dir, "--out", out_dir, "--config", config,
            "--quiet"]
+    for o in overrides:
+        cmd += ["--set", o]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"offline failed on {seq_dir}:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
@@ -113,20 +103,17 @@ def main(argv=None):
 
 def gate_study(args):
     seqs = sorted(d for d in os.listdir(args.gate_study) if os.path.isdir(os.path.join(args.gate_study, d)))
-    off_cfg = gate_off_config(args.config)
-    try:
-        res = {}
-        for d in seqs:
-            m = re.match(r"(.+)_s(\d+)$", d)
-            if not m:
-                continue
-            name = m.group(1)
-            for label, cfg in (("on", args.config), ("off", off_cfg)):
-                r = run_sequence(os.path.join(args.gate_study, d), os.path.join(args.out, "gate", label, d), cfg)
-                res.setdefault(name, {}).setdefault(label, []).append(r["ate_m"])
-                print(f"{d} gate {label}: ATE {r['ate_m']:.4f} m", file=sys.stderr)
-    finally:
-        os.unlink(off_cfg)
+    res = {}
+    for d in seqs:
+        m = re.match(r"(.+)_s(\d+)$", d)
+        if not m:
+            continue
+        name = m.group(1)
+        for label, overrides in (("on", ()), ("off", ("frontend/orb_gate/enabled=false",))):
+            r = run_sequence(os.path.join(args.gate_study, d), os.path.join(args.out, "gate", label, d), args.config,
+                             overrides)
+            res.setdefault(name, {}).setdefault(label, []).append(r["ate_m"])
+            print(f"{d} gate {label}: ATE {r['ate_m']:.4f} m", file=sys.stderr)
     print("| sequence (seeds) | ORB gate on: ATE mean / std [m] | ORB gate off: ATE mean / std [m] |")
     print("|---|---|---|")
     for name, r in res.items():

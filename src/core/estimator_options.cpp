@@ -21,162 +21,186 @@ const char* toString(InitMode m) {
   return "unknown";
 }
 
+const OptionList<EstimatorOptions>& estimatorOptionList() {
+  using O = EstimatorOptions;
+  using checks::any;
+  using checks::atLeast;
+  using checks::positive;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    // IMU model and propagation
+    l.nest("", &O::propagator, propagatorOptionList())
+        .add("imu_buffer_capacity", &O::imu_buffer_capacity, atLeast<std::size_t>(10), "count",
+             "IMU samples kept (20 s at 200 Hz), oldest dropped first")
+        .add("max_abs_gyro_rad_s", &O::max_abs_gyro_rad_s, positive<double>(), "rad/s",
+             "readings beyond are sensor faults, dropped")
+        .add("max_abs_accel_m_s2", &O::max_abs_accel_m_s2, positive<double>(), "m/s^2",
+             "readings beyond are sensor faults, dropped");
+    // Camera-IMU extrinsics (the value itself comes from camera/T_BS or T_cam_imu)
+    l.add("estimate_extrinsics", &O::estimate_extrinsics, any<bool>(), "", "estimate them online (in the error state)")
+        .add("extrinsic_rot_std_rad", &O::extrinsic_rot_std_rad, positive<double>(), "rad",
+             "initial std of the extrinsic rotation (body-frame error)")
+        .add("extrinsic_pos_std_m", &O::extrinsic_pos_std_m, positive<double>(), "m",
+             "initial std of the extrinsic translation");
+    // Camera intrinsics theta = [fx fy cx cy + 4 distortion coefficients]
+    l.add("estimate_intrinsics", &O::estimate_intrinsics, any<bool>(), "",
+          "calibrate focal lengths, principal point and distortion online (needs a camera model)")
+        .add("intrinsics_focal_std_px", &O::intrinsics_focal_std_px, positive<double>(), "px", "initial std of fx, fy")
+        .add("intrinsics_center_std_px", &O::intrinsics_center_std_px, positive<double>(), "px",
+             "initial std of cx, cy")
+        .add("intrinsics_radial_std", &O::intrinsics_radial_std, positive<double>(), "",
+             "initial std of k1, k2 (radtan) or k1..k4 (equidistant)")
+        .add("intrinsics_tangential_std", &O::intrinsics_tangential_std, positive<double>(), "",
+             "initial std of p1, p2 (radtan)")
+        .add("max_focal_change", &O::max_focal_change, checks::interval(0.0, true, 1.0, true), "",
+             "implausible beyond this relative focal change, a principal point outside the image's central "
+             "half or distortion folding back inside the image: intrinsics reset to the config");
+    // Camera-IMU time offset t_d (image taken at t_cam + camera/timeshift_cam_imu_s + t_d)
+    l.add("estimate_time_offset", &O::estimate_time_offset, any<bool>(), "",
+          "estimate t_d online (cameras not hardware-synchronized)")
+        .add("time_offset_std_s", &O::time_offset_std_s, positive<double>(), "s", "initial std of t_d")
+        .add("max_time_offset_s", &O::max_time_offset_s, positive<double>(), "s",
+             "|t_d| beyond is implausible: reset to 0 with a warning");
+    // Measurement model
+    l.add("pixel_noise_std_px", &O::pixel_noise_std_px, positive<double>(), "px", "std of one image coordinate")
+        .add("chi2_multiplier", &O::chi2_multiplier, positive<double>(), "",
+             "feature gate: r' S^-1 r < multiplier x chi2_0.95(dof)")
+        .add("use_fej", &O::use_fej, any<bool>(), "",
+             "first-estimate Jacobians for propagation and clones (keeps yaw unobservable)");
+    // Sliding window and track management (paper 6.3)
+    l.add("max_clones", &O::max_clones, atLeast(3), "count", "window size: camera clones kept")
+        .add("max_track_length", &O::max_track_length, atLeast(4), "frames",
+             "a track this long is used while still tracked")
+        .add("min_track_length", &O::min_track_length, atLeast(3), "frames",
+             "observations needed to use a feature (2 leave 1 row after the nullspace projection)")
+        .addEnum<PruningPolicy>("pruning", &O::pruning,
+                                {{"oldest", PruningPolicy::kOldest}, {"keyframe", PruningPolicy::kKeyframe}},
+                                "which clone leaves a full window (measured in test_filter_window)")
+        .add("keyframe_min_translation_m", &O::keyframe_min_translation_m, positive<double>(), "m",
+             "keyframe pruning: a clone closer than this ...")
+        .add("keyframe_min_rotation_rad", &O::keyframe_min_rotation_rad, positive<double>(), "rad",
+             "... and turned less than this is redundant")
+        .add("max_map_features", &O::max_map_features, atLeast<std::size_t>(10), "count",
+             "tracks kept at most (bounded memory)")
+        .add("max_features_per_update", &O::max_features_per_update, atLeast(1), "count",
+             "features used in one update at most (hard cap)")
+        .add("max_tracked_features_per_update", &O::max_tracked_features_per_update, atLeast(1), "count",
+             "still-tracked tracks at max length used per frame at most; the rest wait a frame (spreads the "
+             "synchronized spikes: p95 6.6 -> 2.3 ms, same ATE)")
+        .add("max_slam_features", &O::max_slam_features, checks::within(0, 200), "count",
+             "long tracks kept in the state as SLAM features at most; 0: MSCKF features only")
+        .add("slam_max_relative_std", &O::slam_max_relative_std, positive<double>(), "",
+             "a track becomes a SLAM feature only if its point's std <= this x its distance")
+        .add("slam_point_drift_px", &O::slam_point_drift_px, atLeast(0.0), "px/sqrt(frame)",
+             "slowly varying track error as a random walk of a SLAM point across the view");
+    // Triangulation
+    l.add("min_parallax_rad", &O::min_parallax_rad, atLeast(0.0), "rad",
+          "largest ray angle between two observations must exceed this")
+        .add("min_depth_m", &O::min_depth_m, positive<double>(), "m", "point depth in every observing camera at least")
+        .add("max_depth_m", &O::max_depth_m, positive<double>(), "m", "... and at most")
+        .add("max_reprojection_px", &O::max_reprojection_px, positive<double>(), "px",
+             "rms reprojection error after refinement at most")
+        .add("triangulation_max_iterations", &O::triangulation_max_iterations, atLeast(1), "count",
+             "Gauss-Newton iterations");
+    // Static initialization (paper Algorithm 1)
+    l.add("still_max_displacement_px", &O::still_max_displacement_px, positive<double>(), "px",
+          "max feature motion between frames to call the scene still")
+        .add("still_displacement_quantile", &O::still_displacement_quantile, checks::interval(0.0, true, 1.0, false),
+             "", "quantile of the track displacements judged, not the max (a few tracks jump under gain jitter)")
+        .add("still_min_frames", &O::still_min_frames, atLeast(2), "frames",
+             "consecutive still frames before initializing (0.85 s at 20 Hz)")
+        .add("still_min_tracked_features", &O::still_min_tracked_features, atLeast(1), "count",
+             "fewer tracked features: cannot judge motion")
+        .add("still_max_imu_gap_s", &O::still_max_imu_gap_s, positive<double>(), "s",
+             "a longer IMU gap in the still interval: wait")
+        .add("still_max_window_s", &O::still_max_window_s, positive<double>(), "s",
+             "IMU averaged over at most the last this much of the still interval")
+        .add("still_max_accel_std_m_s2", &O::still_max_accel_std_m_s2, positive<double>(), "m/s^2",
+             "accel std beyond this: not still (rotor vibration ~0.5)")
+        .add("still_max_gyro_std_rad_s", &O::still_max_gyro_std_rad_s, positive<double>(), "rad/s",
+             "gyro std beyond this: not still")
+        .add("init_roll_pitch_std_rad", &O::init_roll_pitch_std_rad, positive<double>(), "rad",
+             "initial std of roll and pitch")
+        .add("init_yaw_std_rad", &O::init_yaw_std_rad, positive<double>(), "rad",
+             "initial std of yaw (unobservable, arbitrary: near zero)")
+        .add("init_pos_std_m", &O::init_pos_std_m, positive<double>(), "m", "initial std of position")
+        .add("init_vel_std_m_s", &O::init_vel_std_m_s, positive<double>(), "m/s", "initial std of velocity")
+        .add("init_bg_std_rad_s", &O::init_bg_std_rad_s, positive<double>(), "rad/s", "initial std of the gyro bias")
+        .add("init_ba_std_m_s2", &O::init_ba_std_m_s2, positive<double>(), "m/s^2",
+             "initial std of the accelerometer bias")
+        .add("waiting_log_period_s", &O::waiting_log_period_s, positive<double>(), "s",
+             "throttle of the \"waiting for a still scene\" message");
+    // Zero-velocity update while the scene is still
+    l.nest("zupt_", &O::zupt, zeroVelocityOptionList());
+    // Frame queue (IMU arriving after the image, as between nodelets)
+    l.add("max_pending_frames", &O::max_pending_frames, atLeast<std::size_t>(1), "count",
+          "frames waiting for their IMU at most; oldest dropped beyond")
+        .add("max_frame_imu_wait_s", &O::max_frame_imu_wait_s, positive<double>(), "s",
+             "a frame waiting longer than this (in newer-frame time) is dropped");
+    // Health: a failed check resets the filter
+    l.add("max_speed_m_s", &O::max_speed_m_s, positive<double>(), "m/s", "speed beyond this: diverged")
+        .add("max_gyro_bias_rad_s", &O::max_gyro_bias_rad_s, positive<double>(), "rad/s",
+             "gyro bias beyond this: diverged")
+        .add("max_accel_bias_m_s2", &O::max_accel_bias_m_s2, positive<double>(), "m/s^2",
+             "accelerometer bias beyond this: diverged")
+        .add("psd_check_period_frames", &O::psd_check_period_frames, atLeast(1), "frames",
+             "full covariance (LDLT) check every N frames; finiteness and diagonal every frame")
+        .nest("health_", &O::health_monitor, healthMonitorOptionList());
+    // Initialization
+    l.addEnum<InitMode>("init_mode", &O::init_mode,
+                        {{"auto", InitMode::kAuto}, {"static", InitMode::kStatic}, {"dynamic", InitMode::kDynamic}},
+                        "auto: a still scene or motion, whichever succeeds first")
+        .add("dynamic_retry_s", &O::dynamic_retry_s, positive<double>(), "s",
+             "data time between two dynamic attempts (each ~20-70 ms of CPU)")
+        .nest("dynamic_", &O::dynamic_init, dynamicInitOptionList());
+    // Rules across fields
+    l.rule("max_track_length > min_track_length", [](const O& o) {
+       return o.max_track_length > o.min_track_length ? std::string() : "max_track_length must be > min_track_length";
+     })
+        .rule("max_track_length <= max_clones (else tracks lose observations to pruning)", [](const O& o) {
+          return o.max_track_length <= o.max_clones
+                     ? std::string()
+                     : "max_track_length must be <= max_clones (else tracks lose observations to pruning)";
+        })
+        .rule("max_depth_m > min_depth_m", [](const O& o) {
+          return o.max_depth_m > o.min_depth_m ? std::string() : "max_depth_m must be > min_depth_m";
+        });
+    return l;
+  }();
+  return list;
+}
+
 namespace {
 bool pos(double v) { return std::isfinite(v) && v > 0.0; }
 }  // namespace
 
 std::string EstimatorOptions::validate() const {
-  const std::string prop = propagator.validate();
-  if (!prop.empty()) return "propagator: " + prop;
-  if (imu_buffer_capacity < 10) return "imu_buffer_capacity must be >= 10";
-  if (!pos(max_abs_gyro_rad_s)) return "max_abs_gyro_rad_s must be > 0";
-  if (!pos(max_abs_accel_m_s2)) return "max_abs_accel_m_s2 must be > 0";
+  std::vector<std::string> e = estimatorOptionList().errors(*this);
+  // What comes from the calibration (camera/, imu/), not from estimator/ keys.
+  const std::string noise = propagator.noise.validate();
+  if (!noise.empty()) e.push_back("imu noise: " + noise);
   if (!extrinsics.q_b_c.allFinite() || std::fabs(extrinsics.q_b_c.norm() - 1.0) > 1e-6)
-    return "extrinsics.q_b_c must be a finite unit quaternion";
-  if (!extrinsics.p_c_in_b.allFinite()) return "extrinsics.p_c_in_b must be finite";
-  if (!pos(extrinsic_rot_std_rad)) return "extrinsic_rot_std_rad must be > 0";
-  if (!pos(extrinsic_pos_std_m)) return "extrinsic_pos_std_m must be > 0";
+    e.push_back("extrinsics.q_b_c must be a finite unit quaternion");
+  if (!extrinsics.p_c_in_b.allFinite()) e.push_back("extrinsics.p_c_in_b must be finite");
   if (camera.width() > 0) {
     const std::string cam = camera.validate();
-    if (!cam.empty()) return "camera: " + cam;
+    if (!cam.empty()) e.push_back("camera: " + cam);
   }
-  if (!pos(intrinsics_focal_std_px)) return "intrinsics_focal_std_px must be > 0";
-  if (!pos(intrinsics_center_std_px)) return "intrinsics_center_std_px must be > 0";
-  if (!pos(intrinsics_radial_std)) return "intrinsics_radial_std must be > 0";
-  if (!pos(intrinsics_tangential_std)) return "intrinsics_tangential_std must be > 0";
-  if (!(pos(max_focal_change) && max_focal_change < 1.0)) return "max_focal_change must be in (0, 1)";
-  if (!pos(time_offset_std_s)) return "time_offset_std_s must be > 0";
-  if (!pos(max_time_offset_s)) return "max_time_offset_s must be > 0";
-  if (!pos(focal_length_px)) return "focal_length_px must be > 0";
-  if (!pos(pixel_noise_std_px)) return "pixel_noise_std_px must be > 0";
-  if (!pos(chi2_multiplier)) return "chi2_multiplier must be > 0";
-  if (max_clones < 3) return "max_clones must be >= 3";
-  if (min_track_length < 3) return "min_track_length must be >= 3 (2 observations leave 1 row after the nullspace)";
-  if (max_track_length < min_track_length + 1) return "max_track_length must be > min_track_length";
-  if (max_track_length > max_clones) return "max_track_length must be <= max_clones (else tracks lose observations to pruning)";
-  if (!pos(keyframe_min_translation_m)) return "keyframe_min_translation_m must be > 0";
-  if (!pos(keyframe_min_rotation_rad)) return "keyframe_min_rotation_rad must be > 0";
-  if (max_map_features < 10) return "max_map_features must be >= 10";
-  if (max_features_per_update < 1) return "max_features_per_update must be >= 1";
-  if (max_tracked_features_per_update < 1) return "max_tracked_features_per_update must be >= 1";
-  if (max_slam_features < 0 || max_slam_features > 200) return "max_slam_features must be in [0, 200]";
-  if (!pos(slam_max_relative_std)) return "slam_max_relative_std must be > 0";
-  if (!(std::isfinite(slam_point_drift_px) && slam_point_drift_px >= 0.0)) return "slam_point_drift_px must be >= 0";
-  if (!(std::isfinite(min_parallax_rad) && min_parallax_rad >= 0.0)) return "min_parallax_rad must be >= 0";
-  if (!pos(min_depth_m)) return "min_depth_m must be > 0";
-  if (!(max_depth_m > min_depth_m)) return "max_depth_m must be > min_depth_m";
-  if (!pos(max_reprojection_px)) return "max_reprojection_px must be > 0";
-  if (triangulation_max_iterations < 1) return "triangulation_max_iterations must be >= 1";
-  if (!pos(still_max_displacement_px)) return "still_max_displacement_px must be > 0";
-  if (!(still_displacement_quantile > 0.0 && still_displacement_quantile <= 1.0))
-    return "still_displacement_quantile must be in (0, 1]";
-  if (still_min_frames < 2) return "still_min_frames must be >= 2";
-  if (still_min_tracked_features < 1) return "still_min_tracked_features must be >= 1";
-  if (!pos(still_max_imu_gap_s)) return "still_max_imu_gap_s must be > 0";
-  if (!pos(still_max_window_s)) return "still_max_window_s must be > 0";
-  if (!pos(still_max_accel_std_m_s2)) return "still_max_accel_std_m_s2 must be > 0";
-  if (!pos(still_max_gyro_std_rad_s)) return "still_max_gyro_std_rad_s must be > 0";
-  if (!pos(init_roll_pitch_std_rad)) return "init_roll_pitch_std_rad must be > 0";
-  if (!pos(init_yaw_std_rad)) return "init_yaw_std_rad must be > 0";
-  if (!pos(init_pos_std_m)) return "init_pos_std_m must be > 0";
-  if (!pos(init_vel_std_m_s)) return "init_vel_std_m_s must be > 0";
-  if (!pos(init_bg_std_rad_s)) return "init_bg_std_rad_s must be > 0";
-  if (!pos(init_ba_std_m_s2)) return "init_ba_std_m_s2 must be > 0";
-  if (!pos(waiting_log_period_s)) return "waiting_log_period_s must be > 0";
-  if (!pos(dynamic_retry_s)) return "dynamic_retry_s must be > 0";
-  const std::string dyn = dynamic_init.validate();
-  // validate() names a field, or explains itself in a sentence.
-  if (!dyn.empty()) return "dynamic init option " + dyn + (dyn.find(' ') == std::string::npos ? " is invalid" : "");
-  if (!pos(zupt.max_displacement_px)) return "zupt_max_displacement_px must be > 0";
-  if (zupt.min_tracked_features < 1) return "zupt_min_tracked_features must be >= 1";
-  if (!pos(zupt.velocity_std_m_s)) return "zupt_velocity_std_m_s must be > 0";
-  if (!pos(zupt.chi2_multiplier)) return "zupt_chi2_multiplier must be > 0";
-  if (zupt.persist_frames < 1) return "zupt_persist_frames must be >= 1";
-  if (max_pending_frames < 1) return "max_pending_frames must be >= 1";
-  if (!pos(max_frame_imu_wait_s)) return "max_frame_imu_wait_s must be > 0";
-  if (!pos(max_speed_m_s)) return "max_speed_m_s must be > 0";
-  if (!pos(max_gyro_bias_rad_s)) return "max_gyro_bias_rad_s must be > 0";
-  if (!pos(max_accel_bias_m_s2)) return "max_accel_bias_m_s2 must be > 0";
-  if (psd_check_period_frames < 1) return "psd_check_period_frames must be >= 1";
-  const HealthMonitorOptions& h = health_monitor;
-  if (!pos(h.window_s)) return "health_window_s must be > 0";
-  if (h.min_gate_features < 1) return "health_min_gate_features must be >= 1";
-  if (!(std::isfinite(h.max_gate_reject_fraction) && h.max_gate_reject_fraction > 0.0 && h.max_gate_reject_fraction < 1.0))
-    return "health_max_gate_reject_fraction must be in (0, 1)";
-  if (!(std::isfinite(h.max_nis_per_dof) && h.max_nis_per_dof > 1.0))
-    return "health_max_nis_per_dof must be > 1 (its expectation is 1)";
-  if (!pos(h.pos_growth_window_s)) return "health_pos_growth_window_s must be > 0";
-  if (!pos(h.max_pos_std_growth_m_s)) return "health_max_pos_std_growth_m_s must be > 0";
-  if (!(std::isfinite(h.release_fraction) && h.release_fraction >= 0.0 && h.release_fraction <= 1.0))
-    return "health_release_fraction must be in [0, 1]";
-  if (!(std::isfinite(h.diverged_after_s) && h.diverged_after_s >= 0.0)) return "health_diverged_after_s must be >= 0";
-  return "";
+  if (!pos(focal_length_px)) e.push_back("focal_length_px must be > 0");
+  std::string out;
+  for (const auto& m : e) out += (out.empty() ? "" : "\n") + m;
+  return out;
 }
 
 void EstimatorOptions::print(std::ostream& os) const {
   const ImuNoise& n = propagator.noise;
   os << "EstimatorOptions:\n"
-     << "  gravity_in_w [m/s^2]: " << propagator.gravity_in_w.transpose() << "\n"
-     << "  gyro_noise_density: " << n.gyro_noise_density << "  accel_noise_density: " << n.accel_noise_density
-     << "  gyro_random_walk: " << n.gyro_random_walk << "  accel_random_walk: " << n.accel_random_walk << "\n"
-     << "  imu_buffer_capacity: " << imu_buffer_capacity << "  max_abs_gyro_rad_s: " << max_abs_gyro_rad_s
-     << "  max_abs_accel_m_s2: " << max_abs_accel_m_s2 << "\n"
-     << "  imu_warn_dt_s: " << propagator.warn_dt_s << "  imu_max_dt_s: " << propagator.max_dt_s
-     << "  imu_gap_gyro_std_rad_s: " << propagator.gap_gyro_std_rad_s
-     << "  imu_gap_accel_std_m_s2: " << propagator.gap_accel_std_m_s2 << "\n"
-     << "  q_b_c (w x y z): " << extrinsics.q_b_c.w() << " " << extrinsics.q_b_c.vec().transpose()
-     << "  p_c_in_b [m]: " << extrinsics.p_c_in_b.transpose() << "\n"
-     << "  estimate_extrinsics: " << estimate_extrinsics << "  extrinsic_rot_std_rad: " << extrinsic_rot_std_rad
-     << "  extrinsic_pos_std_m: " << extrinsic_pos_std_m << "\n"
-     << "  estimate_intrinsics: " << estimate_intrinsics
-     << (estimate_intrinsics && camera.width() == 0 ? " (no camera model given: intrinsics fixed)" : "")
-     << "  intrinsics std: focal_px " << intrinsics_focal_std_px << " center_px " << intrinsics_center_std_px
-     << " radial " << intrinsics_radial_std << " tangential " << intrinsics_tangential_std
-     << "  max_focal_change: " << max_focal_change << "\n"
-     << "  estimate_time_offset: " << estimate_time_offset << "  time_offset_std_s: " << time_offset_std_s
-     << "  max_time_offset_s: " << max_time_offset_s << "\n"
-     << "  focal_length_px: " << focal_length_px << "  pixel_noise_std_px: " << pixel_noise_std_px
-     << "  chi2_multiplier: " << chi2_multiplier << "  use_fej: " << use_fej << "\n"
-     << "  max_clones: " << max_clones << "  max_track_length: " << max_track_length
-     << "  min_track_length: " << min_track_length << "  pruning: " << toString(pruning) << "\n"
-     << "  keyframe_min_translation_m: " << keyframe_min_translation_m
-     << "  keyframe_min_rotation_rad: " << keyframe_min_rotation_rad << "\n"
-     << "  max_map_features: " << max_map_features << "  max_features_per_update: " << max_features_per_update
-     << "  max_tracked_features_per_update: " << max_tracked_features_per_update
-     << "  max_slam_features: " << max_slam_features << "  slam_max_relative_std: " << slam_max_relative_std
-     << "  slam_point_drift_px: " << slam_point_drift_px << "\n"
-     << "  min_parallax_rad: " << min_parallax_rad << "  min_depth_m: " << min_depth_m
-     << "  max_depth_m: " << max_depth_m << "  max_reprojection_px: " << max_reprojection_px
-     << "  triangulation_max_iterations: " << triangulation_max_iterations << "\n"
-     << "  still_max_displacement_px: " << still_max_displacement_px << "  still_displacement_quantile: " << still_displacement_quantile
-     << "  still_min_frames: " << still_min_frames
-     << "  still_min_tracked_features: " << still_min_tracked_features
-     << "  still_max_imu_gap_s: " << still_max_imu_gap_s << "  still_max_window_s: " << still_max_window_s << "\n"
-     << "  still_max_accel_std_m_s2: " << still_max_accel_std_m_s2
-     << "  still_max_gyro_std_rad_s: " << still_max_gyro_std_rad_s << "\n"
-     << "  init std: roll_pitch_rad " << init_roll_pitch_std_rad << " yaw_rad " << init_yaw_std_rad << " pos_m "
-     << init_pos_std_m << " vel_m_s " << init_vel_std_m_s << " bg_rad_s " << init_bg_std_rad_s << " ba_m_s2 "
-     << init_ba_std_m_s2 << "\n"
-     << "  zupt: enabled " << zupt.enabled << " max_displacement_px " << zupt.max_displacement_px
-     << " min_tracked_features " << zupt.min_tracked_features << " velocity_std_m_s " << zupt.velocity_std_m_s
-     << " chi2_multiplier " << zupt.chi2_multiplier << " persist_frames " << zupt.persist_frames << "\n"
-     << "  waiting_log_period_s: " << waiting_log_period_s << "  max_pending_frames: " << max_pending_frames
-     << "  max_frame_imu_wait_s: " << max_frame_imu_wait_s << "\n"
-     << "  max_speed_m_s: " << max_speed_m_s << "  max_gyro_bias_rad_s: " << max_gyro_bias_rad_s
-     << "  max_accel_bias_m_s2: " << max_accel_bias_m_s2 << "  psd_check_period_frames: " << psd_check_period_frames
-     << "\n"
-     << "  health monitor: enabled " << health_monitor.enabled << " window_s " << health_monitor.window_s
-     << " min_gate_features " << health_monitor.min_gate_features << " max_gate_reject_fraction "
-     << health_monitor.max_gate_reject_fraction << " max_nis_per_dof " << health_monitor.max_nis_per_dof << "\n"
-     << "    pos_growth_window_s " << health_monitor.pos_growth_window_s << " max_pos_std_growth_m_s "
-     << health_monitor.max_pos_std_growth_m_s << " release_fraction " << health_monitor.release_fraction
-     << " diverged_after_s " << health_monitor.diverged_after_s << "\n"
-     << "  init_mode: " << toString(init_mode) << "  dynamic: window_s " << dynamic_init.window_duration_s
-     << " min_window_s " << dynamic_init.min_window_s << " min_parallax_deg " << dynamic_init.min_parallax_deg
-     << " min_tracks " << dynamic_init.min_tracks << " max_scale_rel_std " << dynamic_init.max_scale_rel_std
-     << " max_reproj_rms_px " << dynamic_init.max_reproj_rms_px << " retry_s " << dynamic_retry_s
-     << " keep_window " << (dynamic_init.keep_window ? "true" : "false") << " max_window_s "
-     << dynamic_init.max_window_s << "\n";
+     << "  from the calibration: q_b_c (w x y z) " << extrinsics.q_b_c.w() << " " << extrinsics.q_b_c.vec().transpose()
+     << ", p_c_in_b [m] " << extrinsics.p_c_in_b.transpose() << ", focal_length_px " << focal_length_px
+     << (estimate_intrinsics && camera.width() == 0 ? ", no camera model (intrinsics fixed)" : "") << "\n"
+     << "  imu noise: gyro " << n.gyro_noise_density << " accel " << n.accel_noise_density << " gyro walk "
+     << n.gyro_random_walk << " accel walk " << n.accel_random_walk << "\n";
+  estimatorOptionList().print(os, *this);
 }
 
 }  // namespace mono_msckf

@@ -42,6 +42,17 @@ bool flatten(XmlRpc::XmlRpcValue& v, std::vector<double>* out) {
 
 }  // namespace
 
+std::vector<std::string> RosParamSource::keysUnder(const std::string& prefix) const {
+  std::vector<std::string> names, out;
+  if (!nh_.getParamNames(names)) return out;
+  // The server lists resolved leaf names ("/msckf/estimator/max_clones").
+  const std::string root = nh_.resolveName(prefix) + "/";
+  const std::string ns = nh_.getNamespace() == "/" ? "/" : nh_.getNamespace() + "/";
+  for (const auto& n : names)
+    if (n.compare(0, root.size(), root) == 0) out.push_back(n.substr(ns.size()));
+  return out;
+}
+
 bool RosParamSource::has(const std::string& key) const { return nh_.hasParam(key); }
 
 bool RosParamSource::getDouble(const std::string& key, double* value, std::string* why) const {

@@ -2,13 +2,17 @@
 // missing or invalid parameter is reported by name, and an ASL folder's own calibration wins.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "mono_msckf/core/camera/calibration.h"
 #include "mono_msckf/core/config/pipeline_config.h"
+#include "mono_msckf/core/config/override_param_source.h"
 #include "mono_msckf/core/config/yaml_param_source.h"
 #include "support/shared_data.h"
 
@@ -25,11 +29,16 @@ std::string readFile(const std::string& path) {
   return ss.str();
 }
 
-// Reads a config from text (as the offline runner reads the file) and returns the error text.
-std::string errorsOf(const std::string& text, PipelineConfig* cfg = nullptr) {
-  YamlParamSource src;
+// Reads a config from text (as the offline runner reads the file), with "section/key=value"
+// overrides on top (as --set), and returns the error text.
+std::string errorsOf(const std::string& text, PipelineConfig* cfg = nullptr,
+                     const std::vector<std::string>& overrides = {}) {
+  YamlParamSource file;
   std::string err;
-  if (!YamlParamSource::fromText(text, "test.yaml", &src, &err)) return "parse: " + err;
+  if (!YamlParamSource::fromText(text, "test.yaml", &file, &err)) return "parse: " + err;
+  OverrideParamSource src(file);
+  for (const auto& o : overrides)
+    if (!src.set(o, &err)) return "override: " + err;
   ParamReader reader(src);
   PipelineConfig local;
   PipelineConfig* c = cfg ? cfg : &local;
@@ -218,7 +227,6 @@ TEST(PipelineConfig, EveryMissingRequiredKeyIsNamed) {
   int checked = 0;
   for (const auto& leaf : leafKeys(text)) {
     const std::string& key = leaf.first;
-    if (key.rfind("ros/", 0) == 0) continue;  // adapter options: optional, read by the nodelets
     if (std::find(optional.begin(), optional.end(), key) != optional.end()) continue;
     // T_BS spans 4 lines.
     const std::size_t lines = key == "camera/T_BS" ? 4 : 1;
@@ -228,28 +236,37 @@ TEST(PipelineConfig, EveryMissingRequiredKeyIsNamed) {
     ++checked;
   }
   std::printf("removed each of %d required keys in turn: each was reported by name\n", checked);
-  EXPECT_GT(checked, 80);
+  EXPECT_GE(checked, 11);  // camera/ (6) and imu/ (5); frontend/, estimator/, ros/ keys are optional
 }
 
 TEST(PipelineConfig, InvalidValuesAreNamed) {
   const std::string text = readFile(kConfig);
+  // Options (all optional, so given as overrides).
+  const std::vector<std::pair<std::string, std::string>> options = {
+      {"frontend/detector/max_features=150.5", "'frontend/detector/max_features' must be an integer"},
+      {"frontend/detector/max_features=-3", "frontend/detector/max_features must be >= 1, got -3"},
+      {"frontend/ransac/method=three_point", "'frontend/ransac/method' must be one of none, two_point, essential"},
+      {"estimator/pruning=newest", "'estimator/pruning' must be one of"},
+      {"estimator/max_clones=2", "estimator/max_clones must be >= 3, got 2"},
+      {"estimator/dynamic_max_window_s=3.5", "estimator/dynamic_max_window_s (3.5 s) is longer than max_keyframes"},
+      {"estimator/max_slam_features=-1", "estimator/max_slam_features must be in [0, 200], got -1"},
+      {"frontend/orb_gate/enabled=yes please", "'frontend/orb_gate/enabled' must be true or false"},
+      {"estimator/health_max_nis_per_dof=0.5", "estimator/health_max_nis_per_dof must be > 1 (its expectation is 1)"},
+  };
+  for (const auto& c : options) {
+    const std::string errors = errorsOf(text, nullptr, {c.first});
+    EXPECT_NE(errors.find(c.second), std::string::npos) << c.first << " gave: " << errors;
+    std::printf("--set %-40s -> %s\n", c.first.c_str(), errors.substr(0, errors.find('\n')).c_str());
+  }
   struct Case {
     std::string from, to, want;
   };
   const std::vector<Case> cases = {
-      {"max_features: 150", "max_features: 150.5", "'frontend/detector/max_features' must be an integer"},
-      {"max_features: 150", "max_features: -3", "max_features"},
-      {"method: two_point", "method: three_point", "'frontend/ransac/method' must be one of"},
-      {"pruning: keyframe", "pruning: newest", "'estimator/pruning' must be one of"},
-      {"max_clones: 20", "max_clones: 2", "max_clones"},
-      {"dynamic_max_window_s: 2.5", "dynamic_max_window_s: 3.5", "max_window_s (3.5 s) is longer than max_keyframes"},
-      {"max_slam_features: 40", "max_slam_features: -1", "max_slam_features"},
       {"gyroscope_noise_density: 1.6968e-04", "gyroscope_noise_density: -1", "gyro"},
       {"resolution: [752, 480]", "resolution: [752]", "'camera/resolution' must have 2 numbers"},
       {"intrinsics: [458.654,", "intrinsics: [abc,", "'camera/intrinsics'"},
       {"distortion_model: radtan", "distortion_model: fisheye62", "'camera/distortion_model' must be one of"},
       {"-0.999880929698,", "-0.5,", "camera/T_BS"},
-      {"enabled: true", "enabled: yes please", "'frontend/orb_gate/enabled' must be true or false"},
   };
   for (const auto& c : cases) {
     const std::string errors = errorsOf(replaced(text, c.from, c.to));
@@ -280,24 +297,101 @@ TEST(PipelineConfig, AslFolderCalibrationOverridesTheConfig) {
   EXPECT_DOUBLE_EQ(cfg.camera.intrinsics[0], before.camera.intrinsics[0]);
 }
 
-// config/euroc.yaml holds the component owners' measured defaults: a default changed in the code
-// without the config (or the other way round) shows up here, field by field.
-TEST(PipelineConfig, EurocYamlEqualsTheComponentDefaults) {
-  PipelineConfig cfg;
-  std::string err;
-  ASSERT_TRUE(loadPipelineConfigFile(kConfig, &cfg, &err)) << err;
-  std::ostringstream loaded, defaults;
-  cfg.frontend.print(loaded);
-  FrontendOptions().print(defaults);
-  EXPECT_EQ(loaded.str(), defaults.str());
-  EstimatorOptions def;
-  // Calibration-derived fields come from camera/ and imu/, not from the estimator defaults.
-  def.extrinsics = cfg.estimator.extrinsics;
-  def.focal_length_px = cfg.estimator.focal_length_px;
-  def.camera = cfg.estimator.camera;
-  def.propagator.noise = cfg.estimator.propagator.noise;
-  std::ostringstream le, de;
-  cfg.estimator.print(le);
-  def.print(de);
-  EXPECT_EQ(le.str(), de.str());
+// The option lists (config/option_list.h) are the one declaration of every option: the defaults
+// pass their own checks, every option says what it means, and no key is declared twice.
+TEST(OptionLists, DefaultsAreValidDocumentedAndUnique) {
+  auto check = [](const std::string& name, const std::vector<std::string>& errors, const auto& entries) {
+    EXPECT_TRUE(errors.empty()) << name << ": " << (errors.empty() ? "" : errors.front());
+    std::set<std::string> keys;
+    for (const auto& e : entries) {
+      EXPECT_FALSE(e.comment.empty()) << name << "/" << e.key << " has no meaning documented";
+      EXPECT_TRUE(keys.insert(e.key).second) << name << "/" << e.key << " declared twice";
+    }
+    std::printf("%s: %zu options, defaults valid\n", name.c_str(), keys.size());
+    return keys.size();
+  };
+  const std::size_t n = check("frontend", frontendOptionList().errors(FrontendOptions()), frontendOptionList().entries()) +
+                        check("estimator", estimatorOptionList().errors(EstimatorOptions()), estimatorOptionList().entries());
+  EXPECT_GE(n, 140u);
+  EXPECT_EQ(EstimatorOptions().validate(), "");
+  EXPECT_EQ(FrontendOptions().validate(), "");
+}
+
+// Every key of the generated reference (scripts/offline --print-parameters yaml) is read into its
+// field: the reference with every value changed where a change is unambiguous (booleans flipped,
+// numbers nudged within their checks) loads, and the loaded options print those values.
+TEST(OptionLists, EveryListedKeyReachesItsField) {
+  std::ostringstream yaml;
+  writeYaml(yaml, "frontend", frontendOptionList(), FrontendOptions());
+  writeYaml(yaml, "estimator", estimatorOptionList(), EstimatorOptions());
+  PipelineConfig loaded;
+  ASSERT_EQ(errorsOf(readFile(kConfig) + yaml.str(), &loaded), "");
+  // Flip every boolean through an override and see it arrive.
+  int flipped = 0;
+  for (const auto& e : estimatorOptionList().entries()) {
+    if (e.type != "bool") continue;
+    const bool was = e.format(EstimatorOptions()) == "true";
+    PipelineConfig c;
+    ASSERT_EQ(errorsOf(readFile(kConfig), &c, {"estimator/" + e.key + (was ? "=false" : "=true")}), "") << e.key;
+    EXPECT_EQ(e.format(c.estimator), was ? "false" : "true") << e.key;
+    ++flipped;
+  }
+  // And every number: set to its default x 1.01 (+1 for integers) where that passes its check.
+  int moved = 0;
+  for (const auto& e : estimatorOptionList().entries()) {
+    if (e.type != "double" && e.type != "int") continue;
+    const double d = std::stod(e.format(EstimatorOptions()));
+    const std::string v = e.type == "int" ? std::to_string(static_cast<long>(d) + 1) : std::to_string(d * 1.01 + 1e-9);
+    PipelineConfig c;
+    const std::string err = errorsOf(readFile(kConfig), &c, {"estimator/" + e.key + "=" + v});
+    if (!err.empty()) continue;  // the nudge broke a rule (e.g. a bound at the default)
+    EXPECT_NEAR(std::stod(e.format(c.estimator)), std::stod(v), 1e-6 * std::fabs(std::stod(v)) + 1e-12) << e.key;
+    ++moved;
+  }
+  std::printf("booleans flipped: %d, numbers moved: %d\n", flipped, moved);
+  EXPECT_GE(flipped, 7);
+  EXPECT_GE(moved, 90);
+}
+
+// A misspelt key is never a silently kept default: it is an error naming it and the key it resembles.
+TEST(OptionLists, UnknownKeysAreErrorsWithASuggestion) {
+  const std::string text = readFile(kConfig) + "estimator:\n  max_clone: 30\nfrontend:\n  klt:\n    windw_px: 15\n";
+  const std::string errors = errorsOf(text);
+  std::printf("%s\n", errors.c_str());
+  EXPECT_NE(errors.find("'estimator/max_clone' is not a known parameter (did you mean 'estimator/max_clones'?)"),
+            std::string::npos);
+  EXPECT_NE(errors.find("'frontend/klt/windw_px' is not a known parameter (did you mean 'frontend/klt/window_px'?)"),
+            std::string::npos);
+  EXPECT_NE(errorsOf(readFile(kConfig), nullptr, {"estimator/no_such_thing=1"}).find("'estimator/no_such_thing'"),
+            std::string::npos);
+}
+
+// validate() reports every bad value at once (one start-up shows them all), each with its value.
+TEST(OptionLists, EveryBadValueIsReportedAtOnce) {
+  PipelineConfig c;
+  const std::string errors = errorsOf(readFile(kConfig), &c,
+                                      {"estimator/max_clones=2", "estimator/min_depth_m=-1", "estimator/zupt_persist_frames=0",
+                                       "frontend/klt/window_px=4"});
+  std::printf("%s\n", errors.c_str());
+  for (const char* want : {"estimator/max_clones must be >= 3, got 2", "estimator/min_depth_m must be > 0, got -1.0",
+                           "estimator/zupt_persist_frames must be >= 1, got 0",
+                           "frontend/klt/window_px must be odd and >= 5, got 4",
+                           "estimator/max_track_length must be <= max_clones"})
+    EXPECT_NE(errors.find(want), std::string::npos) << want;
+  EstimatorOptions o;
+  o.max_clones = 2;
+  o.zupt.chi2_multiplier = 0.0;
+  const std::string v = o.validate();
+  EXPECT_EQ(std::count(v.begin(), v.end(), '\n'), 2) << v;  // 3 messages: the two values and max_track_length
+}
+
+TEST(OptionLists, OverridesChangeOneValueAndAreChecked) {
+  PipelineConfig c;
+  ASSERT_EQ(errorsOf(readFile(kConfig), &c, {"estimator/max_clones=25", "frontend/ransac/method=essential"}), "");
+  EXPECT_EQ(c.estimator.max_clones, 25);
+  EXPECT_EQ(c.frontend.ransac.method, RansacMethod::kEssential);
+  EXPECT_EQ(c.estimator.max_track_length, EstimatorOptions().max_track_length);
+  EXPECT_NE(errorsOf(readFile(kConfig), nullptr, {"estimator/max_clones"}).find("not of the form"), std::string::npos);
+  EXPECT_NE(errorsOf(readFile(kConfig), nullptr, {"estimator/max_clones=abc"}).find("must be an integer"),
+            std::string::npos);
 }

@@ -374,7 +374,7 @@ TEST(DynamicInit, RefusesShortWindowAndInvalidOptions) {
   EXPECT_FALSE(o.ok);
   EXPECT_NE(o.why.find("window"), std::string::npos) << o.why;
   opt.min_parallax_deg = -1.0;
-  EXPECT_EQ(opt.validate(), "min_parallax_deg");
+  EXPECT_EQ(opt.validate(), "min_parallax_deg must be in [0, 45], got -1.0");
   const Outcome o2 = runAt(d, 2.9, opt);
   EXPECT_FALSE(o2.ok);
   EXPECT_NE(o2.why.find("invalid option min_parallax_deg"), std::string::npos) << o2.why;

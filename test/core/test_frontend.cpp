@@ -271,16 +271,16 @@ TEST(Frontend, OptionsValidateNamesTheParameter) {
   FrontendOptions o;
   EXPECT_EQ(o.validate(), "");
   o.klt.window_px = 4;
-  EXPECT_NE(o.validate().find("klt.window_px"), std::string::npos);
+  EXPECT_NE(o.validate().find("klt/window_px must be odd and >= 5, got 4"), std::string::npos);
   o = FrontendOptions();
   o.detector.grid_rows = 0;
-  EXPECT_NE(o.validate().find("detector.grid_rows"), std::string::npos);
+  EXPECT_NE(o.validate().find("detector/grid_rows must be >= 1, got 0"), std::string::npos);
   o = FrontendOptions();
   o.max_rotation_rad = -1;
   EXPECT_NE(o.validate().find("max_rotation_rad"), std::string::npos);
   o = FrontendOptions();
   o.orb_gate.matched_sigma = 0;
-  EXPECT_NE(o.validate().find("orb_gate.matched_sigma"), std::string::npos);
+  EXPECT_NE(o.validate().find("orb_gate/matched_sigma must be > 0"), std::string::npos);
   o = FrontendOptions();
   o.print(std::cout);
 }

@@ -38,7 +38,7 @@ class BadConfigTest(unittest.TestCase):
         fatal = [l for l in out.splitlines() if l.startswith("[%d]" % Log.FATAL)]
         for l in fatal:
             log(l)
-        self.assertIn("detector.max_features", out, "the image processor did not name the bad parameter")
+        self.assertIn("frontend/detector/max_features must be >= 1, got -5", out, "the image processor did not name the bad parameter")
         self.assertIn("'estimator/max_clones' must be an integer", out, "the filter did not name the bad parameter")
         self.assertIn("ImageProcessorNodelet does not run", out)
         self.assertIn("MsckfNodelet does not run", out)

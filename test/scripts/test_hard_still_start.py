@@ -50,11 +50,8 @@ def test_hard_still_start_initializes_within_one_second(hard_start, tmp_path):
     assert delay is not None and delay <= 1.0, r.stdout
 
     # Counter-check: the single largest displacement (the rule before issue 10) on the same frames.
-    config = open(os.path.join(ROOT, "config", "euroc.yaml")).read()
-    assert "still_displacement_quantile: 0.8" in config
-    max_rule = tmp_path / "max_rule.yaml"
-    max_rule.write_text(config.replace("still_displacement_quantile: 0.8", "still_displacement_quantile: 1.0"))
-    r_max = run_tool("offline", "--input", hard_start, "--out", tmp_path / "q10", "--quiet", "--config", max_rule)
+    r_max = run_tool("offline", "--input", hard_start, "--out", tmp_path / "q10", "--quiet",
+                     "--set", "estimator/still_displacement_quantile=1.0")
     delay_max = init_delay(r_max)
     print(f"[hard still start] with the largest displacement instead: {delay_max}")
     assert delay_max is None or delay_max > delay + 0.2

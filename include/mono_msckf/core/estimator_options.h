@@ -7,6 +7,7 @@
 #include <string>
 
 #include "mono_msckf/core/camera/camera_model.h"
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
@@ -138,11 +139,15 @@ struct EstimatorOptions {
                                                 //   rejections, update NIS, position std growth;
                                                 //   kDegraded, then kDiverged after diverged_after_s
 
-  // Empty when valid, otherwise a message naming the offending parameter.
+  // Empty when valid, otherwise every bad value, one per line, each naming its key.
   std::string validate() const;
   void print(std::ostream& os) const;
 
   double pixelToNormalized(double px) const { return px / focal_length_px; }
 };
+
+// Every key under estimator/ with its check, unit and meaning (config/option_list.h); the defaults
+// are the initializers above. docs/parameters.md is generated from it.
+const OptionList<EstimatorOptions>& estimatorOptionList();
 
 }  // namespace mono_msckf

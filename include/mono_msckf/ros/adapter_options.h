@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/config/param_source.h"
 #include "mono_msckf/ros/time_guard.h"
 
@@ -30,9 +31,12 @@ struct AdapterOptions {
   // that a test can show the exception is caught and the pipeline goes on.
   int test_throw_at_image = 0;
 
-  std::string validate() const;
+  std::string validate() const;  // every bad value, one per line; empty when valid
   TimeGuardOptions timeGuard() const { return {time_jump_reset_s, time_jump_ahead_s, time_jump_confirm}; }
 };
+
+// Every key under ros/ (config/option_list.h); the defaults are the initializers above.
+const OptionList<AdapterOptions>& adapterOptionList();
 
 // Reads every ros/ key (all optional, defaults above), then validates; errors go to the reader.
 void readAdapterOptions(ParamReader* reader, AdapterOptions* out);

@@ -21,6 +21,7 @@ class RosParamSource : public ParamSource {
   bool getString(const std::string& key, std::string* value, std::string* why) const override;
   bool getDoubleList(const std::string& key, std::vector<double>* value, std::string* why) const override;
   std::string describe() const override { return "ROS parameters under " + nh_.getNamespace(); }
+  std::vector<std::string> keysUnder(const std::string& prefix) const override;
 
  private:
   ros::NodeHandle nh_;

@@ -1,5 +1,6 @@
 #include "mono_msckf/core/config/param_source.h"
 
+#include <algorithm>
 #include <sstream>
 
 namespace mono_msckf {
@@ -59,6 +60,13 @@ bool ParamReader::optional(const std::string& key, std::string* value) { return 
 
 void ParamReader::fail(const std::string& key, const std::string& message) {
   errors_.push_back("parameter '" + full(key) + "' " + message + " (in " + source_.describe() + ")");
+}
+
+std::vector<std::string> ParamReader::keysUnder(const std::string& prefix) const {
+  std::vector<std::string> keys = source_.keysUnder(full(prefix));
+  if (!prefix_.empty())
+    for (auto& k : keys) k = k.substr(std::min(k.size(), prefix_.size() + 1));
+  return keys;
 }
 
 void ParamReader::failRaw(const std::string& message) { errors_.push_back(message); }

@@ -32,6 +32,23 @@ const YamlNode* YamlParamSource::node(const std::string& key) const {
   return n;
 }
 
+namespace {
+void collectLeaves(const YamlNode& n, const std::string& path, std::vector<std::string>* out) {
+  if (!n.isMap()) {
+    out->push_back(path);
+    return;
+  }
+  for (const auto& e : n.entries()) collectLeaves(e.second, path.empty() ? e.first : path + "/" + e.first, out);
+}
+}  // namespace
+
+std::vector<std::string> YamlParamSource::keysUnder(const std::string& prefix) const {
+  std::vector<std::string> out;
+  const YamlNode* n = node(prefix);
+  if (n && n->isMap()) collectLeaves(*n, prefix, &out);
+  return out;
+}
+
 bool YamlParamSource::has(const std::string& key) const {
   const YamlNode* n = node(key);
   return n && !n->isNull();

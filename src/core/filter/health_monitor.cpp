@@ -1,9 +1,39 @@
 #include "mono_msckf/core/filter/health_monitor.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace mono_msckf {
+
+const OptionList<HealthMonitorOptions>& healthMonitorOptionList() {
+  using O = HealthMonitorOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("enabled", &O::enabled, checks::any<bool>(), "",
+          "run the three divergence-symptom checks: a failing one makes the output degraded, failing ones for "
+          "diverged_after_s make it diverged (reset)")
+        .add("window_s", &O::window_s, checks::positive<double>(), "s", "sliding window of the gate and NIS statistics")
+        .add("min_gate_features", &O::min_gate_features, checks::atLeast(1), "count",
+             "gate-tested features in the window for the two thresholds below; fewer: raised by this / n, under a "
+             "third: not judged")
+        .add("max_gate_reject_fraction", &O::max_gate_reject_fraction, checks::interval(0.0, true, 1.0, true), "",
+             "more of the gate-tested features rejected by the chi-square gate: failing")
+        .add("max_nis_per_dof", &O::max_nis_per_dof,
+             OptionCheck<double>{"> 1 (its expectation is 1)", [](const double& v) { return std::isfinite(v) && v > 1.0; }},
+             "", "their NIS r' S^-1 r per row above this: failing")
+        .add("pos_growth_window_s", &O::pos_growth_window_s, checks::positive<double>(), "s",
+             "window of the position std growth")
+        .add("max_pos_std_growth_m_s", &O::max_pos_std_growth_m_s, checks::positive<double>(), "m/s",
+             "sqrt(trace P_pos) growing faster than this: failing")
+        .add("release_fraction", &O::release_fraction, checks::within(0.0, 1.0), "",
+             "a failing check recovers below healthy + this x (threshold - healthy)")
+        .add("diverged_after_s", &O::diverged_after_s, checks::atLeast(0.0), "s",
+             "failing checks this long (data time): diverged, the caller resets");
+    return l;
+  }();
+  return list;
+}
 
 namespace {
 constexpr double kHealthyNisPerDof = 1.0;  // expectation of r' S^-1 r / rows for a consistent filter

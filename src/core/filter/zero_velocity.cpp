@@ -9,6 +9,26 @@
 
 namespace mono_msckf {
 
+const OptionList<ZeroVelocityOptions>& zeroVelocityOptionList() {
+  using O = ZeroVelocityOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("enabled", &O::enabled, checks::any<bool>(), "", "apply v = 0 on still frames (no feature has parallax)")
+        .add("max_displacement_px", &O::max_displacement_px, checks::positive<double>(), "px",
+             "largest tracked-feature motion between frames to call a frame still")
+        .add("min_tracked_features", &O::min_tracked_features, checks::atLeast(1), "count",
+             "fewer tracked features: the image cannot tell")
+        .add("velocity_std_m_s", &O::velocity_std_m_s, checks::positive<double>(), "m/s",
+             "noise of the v = 0 measurement (vibration, KLT noise)")
+        .add("chi2_multiplier", &O::chi2_multiplier, checks::positive<double>(), "",
+             "gate: refused when v' S^-1 v > this x chi2_0.95(3)")
+        .add("persist_frames", &O::persist_frames, checks::atLeast(1), "frames",
+             "still frames refused in a row, then applied with its noise raised to pass the gate");
+    return l;
+  }();
+  return list;
+}
+
 const char* toString(ZuptResult r) {
   switch (r) {
     case ZuptResult::kNotStill: return "not still";

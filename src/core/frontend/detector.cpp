@@ -7,24 +7,43 @@
 
 namespace mono_msckf {
 
-std::string DetectorOptions::validate() const {
-  if (grid_rows < 1 || grid_cols < 1) return "detector.grid_rows/grid_cols: must be >= 1";
-  if (max_features < 1) return "detector.max_features: must be >= 1";
-  if (min_features_per_cell < 0 || min_features_per_cell > maxPerCell())
-    return "detector.min_features_per_cell: must be in [0, ceil(max_features / cells)]";
-  if (!(min_distance_px >= 1.0)) return "detector.min_distance_px: must be >= 1";
-  if (!(quality_level > 0.0 && quality_level < 1.0)) return "detector.quality_level: must be in (0, 1)";
-  if (block_size_px < 3 || block_size_px % 2 == 0) return "detector.block_size_px: must be odd and >= 3";
-  if (border_px < 0) return "detector.border_px: must be >= 0";
-  if (pyramid_level < 0 || pyramid_level > 1) return "detector.pyramid_level: must be 0 or 1";
-  return std::string();
+const OptionList<DetectorOptions>& detectorOptionList() {
+  using O = DetectorOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("grid_rows", &O::grid_rows, checks::atLeast(1), "count", "grid cells vertically")
+        .add("grid_cols", &O::grid_cols, checks::atLeast(1), "count", "grid cells horizontally")
+        .add("max_features", &O::max_features, checks::atLeast(1), "count",
+             "features in the whole image at most (a cell holds at most ceil(max_features / cells))")
+        .add("min_features_per_cell", &O::min_features_per_cell, checks::atLeast(0), "count",
+             "a cell with fewer live tracks is refilled")
+        .add("min_distance_px", &O::min_distance_px, checks::atLeast(1.0), "px",
+             "minimum distance between two features (new-new and new-live)")
+        .add("quality_level", &O::quality_level, checks::interval(0.0, true, 1.0, true), "ratio",
+             "corner response >= this x best response of the cell; per-cell relative, so small: at 0.01 "
+             "one strong corner empties its cell (91% of EuRoC cells filled at 0.01, 100% at 0.001)")
+        .add("block_size_px", &O::block_size_px,
+             OptionCheck<int>{"odd and >= 3", [](const int& v) { return v >= 3 && v % 2 == 1; }}, "px",
+             "structure-tensor window")
+        .add("border_px", &O::border_px, checks::atLeast(0), "px", "no detection closer than this to the image edge")
+        .add("pyramid_level", &O::pyramid_level, checks::within(0, 1), "",
+             "0: corner response at full resolution; 1: on the half-resolution image (4x fewer pixels)")
+        .rule("min_features_per_cell <= ceil(max_features / (grid_rows x grid_cols))", [](const O& o) {
+          return o.min_features_per_cell <= o.maxPerCell() ? std::string()
+                                                           : "min_features_per_cell must be <= ceil(max_features / "
+                                                             "(grid_rows x grid_cols)) = " +
+                                                                 std::to_string(o.maxPerCell());
+        });
+    return l;
+  }();
+  return list;
 }
 
+std::string DetectorOptions::validate() const { return detectorOptionList().errorText(*this); }
+
 void DetectorOptions::print(std::ostream& os) const {
-  os << "detector: grid " << grid_rows << "x" << grid_cols << ", max_features " << max_features
-     << " (<= " << maxPerCell() << "/cell), refill below " << min_features_per_cell << "/cell, min_distance "
-     << min_distance_px << " px, quality " << quality_level << ", block " << block_size_px << " px, border "
-     << border_px << " px, level " << pyramid_level << "\n";
+  os << "detector:\n";
+  detectorOptionList().print(os, *this);
 }
 
 int GridDetector::cellOf(const cv::Point2f& px, const cv::Size& size) const {

@@ -39,32 +39,48 @@ std::string fmt(double v, int precision = 3) {
 
 }  // namespace
 
-std::string FrontendOptions::validate() const {
-  std::string e = detector.validate();
-  if (e.empty()) e = klt.validate();
-  if (e.empty()) e = ransac.validate();
-  if (e.empty()) e = orb_gate.validate();
-  if (!e.empty()) return e;
-  if (!(clahe_clip_limit > 0.0)) return "frontend.clahe_clip_limit: must be > 0";
-  if (!(max_rotation_rad > 0.0 && max_rotation_rad <= M_PI)) return "frontend.max_rotation_rad: must be in (0, pi]";
-  if (!(max_frame_gap_s > 0.0)) return "frontend.max_frame_gap_s: must be > 0";
-  if (!(max_gyro_extrapolation_s >= 0.0)) return "frontend.max_gyro_extrapolation_s: must be >= 0";
-  if (!(min_mean_intensity >= 0.0 && max_mean_intensity <= 255.0 && min_mean_intensity < max_mean_intensity))
-    return "frontend.min_mean_intensity/max_mean_intensity: need 0 <= min < max <= 255";
-  if (!(min_std_intensity >= 0.0)) return "frontend.min_std_intensity: must be >= 0";
-  return std::string();
+const OptionList<FrontendOptions>& frontendOptionList() {
+  using O = FrontendOptions;
+  using Eq = FrontendOptions::Equalization;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.nest("detector/", &O::detector, detectorOptionList())
+        .nest("klt/", &O::klt, kltOptionList())
+        .nest("ransac/", &O::ransac, ransacOptionList())
+        .nest("orb_gate/", &O::orb_gate, orbGateOptionList())
+        .addEnum<Eq>("equalization", &O::equalization,
+                     {{"none", Eq::kNone}, {"histogram", Eq::kHistogram}, {"clahe", Eq::kClahe}},
+                     "image equalization before tracking")
+        .add("clahe_clip_limit", &O::clahe_clip_limit, checks::positive<double>(), "",
+             "CLAHE contrast limit (only with equalization: clahe)")
+        .add("use_gyro_prediction", &O::use_gyro_prediction, checks::any<bool>(), "",
+             "seed KLT with the gyro-predicted feature position")
+        .add("max_rotation_rad", &O::max_rotation_rad, checks::interval(0.0, true, M_PI, false), "rad",
+             "a larger rotation between two frames resets the tracks (the views barely overlap)")
+        .add("max_frame_gap_s", &O::max_frame_gap_s, checks::positive<double>(), "s",
+             "a longer gap between two frames resets the tracks")
+        .add("max_gyro_extrapolation_s", &O::max_gyro_extrapolation_s, checks::atLeast(0.0), "s",
+             "the gyro may lag the image by this much (the last reading is held)")
+        .add("min_mean_intensity", &O::min_mean_intensity, checks::within(0.0, 255.0), "gray",
+             "a darker image (mean gray) gives no features")
+        .add("max_mean_intensity", &O::max_mean_intensity, checks::within(0.0, 255.0), "gray",
+             "a brighter image gives no features")
+        .add("min_std_intensity", &O::min_std_intensity, checks::atLeast(0.0), "gray",
+             "a flatter image (gray std) gives no features")
+        .rule("min_mean_intensity < max_mean_intensity", [](const O& o) {
+          return o.min_mean_intensity < o.max_mean_intensity ? std::string()
+                                                             : "min_mean_intensity must be < max_mean_intensity";
+        });
+    return l;
+  }();
+  return list;
 }
 
+std::string FrontendOptions::validate() const { return frontendOptionList().errorText(*this); }
+
 void FrontendOptions::print(std::ostream& os) const {
-  detector.print(os);
-  klt.print(os);
-  ransac.print(os);
-  orb_gate.print(os);
-  const char* eq = equalization == Equalization::kNone ? "none" : equalization == Equalization::kHistogram ? "histogram" : "clahe";
-  os << "frontend: equalization " << eq << " (clahe clip " << clahe_clip_limit << "), gyro prediction "
-     << (use_gyro_prediction ? "on" : "off") << ", reset above " << max_rotation_rad << " rad or a "
-     << max_frame_gap_s << " s gap, gyro extrapolation <= " << max_gyro_extrapolation_s << " s, image mean in ["
-     << min_mean_intensity << ", " << max_mean_intensity << "], std >= " << min_std_intensity << "\n";
+  os << "FrontendOptions:\n";
+  frontendOptionList().print(os, *this);
 }
 
 Frontend::Frontend(const CameraModel& camera, const Extrinsics& camera_to_body, const FrontendOptions& options)

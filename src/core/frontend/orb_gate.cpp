@@ -25,21 +25,39 @@ const char* toString(OrbOrientation o) {
   return "unknown";
 }
 
-std::string OrbGateOptions::validate() const {
-  if (!(matched_peak >= 0.0 && matched_peak <= 256.0)) return "orb_gate.matched_peak: must be in [0, 256]";
-  if (!(unmatched_peak > matched_peak && unmatched_peak <= 256.0))
-    return "orb_gate.unmatched_peak: must be in (matched_peak, 256]";
-  if (!(matched_sigma > 0.0)) return "orb_gate.matched_sigma: must be > 0";
-  if (!(unmatched_sigma > 0.0)) return "orb_gate.unmatched_sigma: must be > 0";
-  if (box_px < 1 || box_px > 9 || box_px % 2 == 0) return "orb_gate.box_px: must be odd, in [1, 9]";
-  return std::string();
+const OptionList<OrbGateOptions>& orbGateOptionList() {
+  using O = OrbGateOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("enabled", &O::enabled, checks::any<bool>(), "", "false: the paper's \"no gate\" baseline")
+        .addEnum<OrbOrientation>("orientation", &O::orientation,
+                                 {{"none", OrbOrientation::kNone},
+                                  {"intensity_centroid", OrbOrientation::kIntensityCentroid},
+                                  {"gyro", OrbOrientation::kGyro}},
+                                 "pattern orientation: upright, ORB's intensity centroid, or the in-image roll "
+                                 "from the gyro")
+        .add("matched_peak", &O::matched_peak, checks::within(0.0, 256.0), "bits",
+             "peak of the matched-pair Hamming distance distribution (measured on real EuRoC warps)")
+        .add("matched_sigma", &O::matched_sigma, checks::positive<double>(), "bits", "its spread")
+        .add("unmatched_peak", &O::unmatched_peak, checks::within(0.0, 256.0), "bits",
+             "peak of the unmatched-pair distribution")
+        .add("unmatched_sigma", &O::unmatched_sigma, checks::positive<double>(), "bits", "its spread")
+        .add("box_px", &O::box_px,
+             OptionCheck<int>{"odd, in [1, 9]", [](const int& v) { return v >= 1 && v <= 9 && v % 2 == 1; }}, "px",
+             "side of the box whose sums the binary tests compare")
+        .rule("unmatched_peak > matched_peak", [](const O& o) {
+          return o.unmatched_peak > o.matched_peak ? std::string() : "unmatched_peak must be > matched_peak";
+        });
+    return l;
+  }();
+  return list;
 }
 
+std::string OrbGateOptions::validate() const { return orbGateOptionList().errorText(*this); }
+
 void OrbGateOptions::print(std::ostream& os) const {
-  os << "orb_gate: " << (enabled ? "on" : "off") << ", orientation "
-     << toString(orientation) << ", matched " << matched_peak << " +- " << matched_sigma
-     << ", unmatched " << unmatched_peak << " +- " << unmatched_sigma << ", box " << box_px
-     << " px\n";
+  os << "orb_gate:\n";
+  orbGateOptionList().print(os, *this);
 }
 
 GateDecision classifyOrbDistance(int distance, const OrbGateOptions& o) {

@@ -18,19 +18,34 @@ const char* toString(RansacMethod m) {
   return "unknown";
 }
 
-std::string RansacOptions::validate() const {
-  if (!(threshold_px > 0.0)) return "ransac.threshold_px: must be > 0";
-  if (!(confidence > 0.0 && confidence < 1.0)) return "ransac.confidence: must be in (0, 1)";
-  if (max_iterations < 1) return "ransac.max_iterations: must be >= 1";
-  if (!(static_displacement_px >= 0.0)) return "ransac.static_displacement_px: must be >= 0";
-  if (min_pairs < 5) return "ransac.min_pairs: must be >= 5";
-  return std::string();
+const OptionList<RansacOptions>& ransacOptionList() {
+  using O = RansacOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.addEnum<RansacMethod>("method", &O::method,
+                            {{"none", RansacMethod::kNone},
+                             {"two_point", RansacMethod::kTwoPoint},
+                             {"essential", RansacMethod::kEssential}},
+                            "two_point: gyro-compensated 2-point; essential: 5-point")
+        .add("threshold_px", &O::threshold_px, checks::positive<double>(), "px",
+             "inlier: epipolar distance below this (px at the focal length)")
+        .add("confidence", &O::confidence, checks::interval(0.0, true, 1.0, true), "",
+             "probability of an outlier-free sample (adaptive iterations)")
+        .add("max_iterations", &O::max_iterations, checks::atLeast(1), "count", "RANSAC iterations at most")
+        .add("static_displacement_px", &O::static_displacement_px, checks::atLeast(0.0), "px",
+             "median rotation-compensated motion below this: pure-rotation model")
+        .add("min_pairs", &O::min_pairs, checks::atLeast(5), "count", "fewer tracked pairs: keep all (not enough to judge)")
+        .add("seed", &O::seed, checks::any<std::uint32_t>(), "", "random seed (deterministic results), >= 0");
+    return l;
+  }();
+  return list;
 }
 
+std::string RansacOptions::validate() const { return ransacOptionList().errorText(*this); }
+
 void RansacOptions::print(std::ostream& os) const {
-  os << "ransac: " << toString(method) << ", threshold " << threshold_px << " px, confidence " << confidence
-     << ", max " << max_iterations << " iterations, static below " << static_displacement_px << " px, min "
-     << min_pairs << " pairs\n";
+  os << "ransac:\n";
+  ransacOptionList().print(os, *this);
 }
 
 namespace {

@@ -7,21 +7,33 @@
 
 namespace mono_msckf {
 
-std::string KltOptions::validate() const {
-  if (window_px < 5 || window_px % 2 == 0) return "klt.window_px: must be odd and >= 5";
-  if (pyramid_levels < 1 || pyramid_levels > 8) return "klt.pyramid_levels: must be in [1, 8]";
-  if (max_iterations < 1) return "klt.max_iterations: must be >= 1";
-  if (!(epsilon_px > 0.0)) return "klt.epsilon_px: must be > 0";
-  if (!(min_eig_threshold > 0.0)) return "klt.min_eig_threshold: must be > 0";
-  if (forward_backward && !(fb_threshold_px > 0.0)) return "klt.fb_threshold_px: must be > 0";
-  if (border_px < 0) return "klt.border_px: must be >= 0";
-  return std::string();
+const OptionList<KltOptions>& kltOptionList() {
+  using O = KltOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("window_px", &O::window_px,
+          OptionCheck<int>{"odd and >= 5", [](const int& v) { return v >= 5 && v % 2 == 1; }}, "px",
+          "square search window at every level")
+        .add("pyramid_levels", &O::pyramid_levels, checks::within(1, 8), "count",
+             "levels including full resolution (OpenCV maxLevel = levels - 1)")
+        .add("max_iterations", &O::max_iterations, checks::atLeast(1), "count", "per level")
+        .add("epsilon_px", &O::epsilon_px, checks::positive<double>(), "px",
+             "stop when an iteration moves less than this")
+        .add("min_eig_threshold", &O::min_eig_threshold, checks::positive<double>(), "",
+             "rejects textureless windows (OpenCV minEigThreshold)")
+        .add("forward_backward", &O::forward_backward, checks::any<bool>(), "", "track back and compare")
+        .add("fb_threshold_px", &O::fb_threshold_px, checks::positive<double>(), "px", "max forward-backward error")
+        .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped");
+    return l;
+  }();
+  return list;
 }
 
+std::string KltOptions::validate() const { return kltOptionList().errorText(*this); }
+
 void KltOptions::print(std::ostream& os) const {
-  os << "klt: window " << window_px << " px, " << pyramid_levels << " levels, " << max_iterations
-     << " iterations, epsilon " << epsilon_px << " px, min_eig " << min_eig_threshold << ", forward-backward "
-     << (forward_backward ? "on" : "off") << " (" << fb_threshold_px << " px), border " << border_px << " px\n";
+  os << "klt:\n";
+  kltOptionList().print(os, *this);
 }
 
 void KltTracker::buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const {

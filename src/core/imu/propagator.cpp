@@ -113,16 +113,43 @@ const char* toString(StepStatus status) {
   return "unknown";
 }
 
+const OptionList<PropagatorOptions>& propagatorOptionList() {
+  using O = PropagatorOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    // World z points up: the magnitude is configured, the direction is the convention.
+    l.addComputed<double>(
+         "gravity_m_s2", [](const O& o) { return o.gravity_in_w.allFinite() ? o.gravity_in_w.norm() : NAN; },
+         [](O* o, const double& g) { o->gravity_in_w = Vec3(0.0, 0.0, -g); }, checks::within(1.0, 20.0), "m/s^2",
+         "gravity magnitude; world z points up")
+        .addEnum<TransitionModel>("transition_model", &O::model,
+                                  {{"closed_form", TransitionModel::kClosedForm},
+                                   {"paper_eq69", TransitionModel::kPaperEq69},
+                                   {"first_order", TransitionModel::kFirstOrder}},
+                                  "error-state transition Phi: the closed form (default), the paper's printed "
+                                  "eq. 69, or I + F dt")
+        .add("imu_warn_dt_s", &O::warn_dt_s, checks::positive<double>(), "s",
+             "an IMU step longer than this is bridged with a warning (dropped samples)")
+        .add("imu_max_dt_s", &O::max_dt_s, checks::positive<double>(), "s",
+             "an IMU step longer than this is a gap: refused, the state left untouched")
+        .add("imu_gap_gyro_std_rad_s", &O::gap_gyro_std_rad_s, checks::interval(0.0, false, 10.0, true), "rad/s",
+             "across a bridged step, the unmeasured rate's deviation from the straight line (1 sigma); "
+             "without it a 0.3 s gap left the filter overconfident and the ATE 6x worse")
+        .add("imu_gap_accel_std_m_s2", &O::gap_accel_std_m_s2, checks::interval(0.0, false, 100.0, true), "m/s^2",
+             "across a bridged step, the unmeasured specific force's deviation (1 sigma)")
+        .rule("imu_max_dt_s >= imu_warn_dt_s", [](const O& o) {
+          return o.max_dt_s >= o.warn_dt_s ? std::string() : "imu_max_dt_s must be >= imu_warn_dt_s";
+        });
+    return l;
+  }();
+  return list;
+}
+
 std::string PropagatorOptions::validate() const {
-  if (!gravity_in_w.allFinite() || gravity_in_w.norm() < 1.0 || gravity_in_w.norm() > 20.0)
-    return "gravity must be a finite vector of norm in [1, 20] m/s^2";
-  const std::string noise_error = noise.validate();
-  if (!noise_error.empty()) return noise_error;
-  if (!(warn_dt_s > 0.0)) return "imu_warn_dt_s must be > 0";
-  if (!(max_dt_s >= warn_dt_s)) return "imu_max_dt_s must be >= imu_warn_dt_s";
-  if (!(gap_gyro_std_rad_s >= 0.0 && gap_gyro_std_rad_s < 10.0)) return "imu_gap_gyro_std_rad_s must be in [0, 10) rad/s";
-  if (!(gap_accel_std_m_s2 >= 0.0 && gap_accel_std_m_s2 < 100.0)) return "imu_gap_accel_std_m_s2 must be in [0, 100) m/s^2";
-  return "";
+  std::string e = propagatorOptionList().errorText(*this);
+  const std::string n = noise.validate();
+  if (!n.empty()) e += (e.empty() ? "" : "\n") + n;
+  return e;
 }
 
 ImuPropagator::ImuPropagator(const PropagatorOptions& options) : options_(options) {

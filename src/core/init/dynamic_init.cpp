@@ -27,46 +27,90 @@ double msSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 
 }  // namespace
 
+const OptionList<DynamicInitOptions>& dynamicInitOptionList() {
+  using O = DynamicInitOptions;
+  using checks::atLeast;
+  using checks::positive;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("window_s", &O::window_duration_s, positive<double>(), "s",
+          "frames of the last this much are the initializer's window")
+        .add("min_window_s", &O::min_window_s, positive<double>(), "s", "its keyframes must span at least this")
+        .add("max_window_s", &O::max_window_s, positive<double>(), "s",
+             "gentle motion (scale unobservable): later attempts look back up to this")
+        .add("min_keyframe_dt_s", &O::min_keyframe_dt_s, atLeast(0.0), "s",
+             "keyframe spacing (a 20 Hz camera gives 10 Hz keyframes)")
+        .add("max_keyframes", &O::max_keyframes, atLeast(3), "count", "keyframes in the window at most")
+        .add("min_parallax_deg", &O::min_parallax_deg, checks::within(0.0, 45.0), "deg",
+             "rotation-compensated parallax of the SfM reference pair at least (the slow EuRoC V2_01 take-off: "
+             "0.87 deg in 1.5 s)")
+        .add("min_tracks", &O::min_tracks, atLeast(8), "count", "tracks shared by that pair at least")
+        .add("min_landmarks", &O::min_landmarks, atLeast(8), "count", "points triangulated in the window at least")
+        .add("ransac_threshold_px", &O::ransac_threshold_px, positive<double>(), "px",
+             "essential-matrix RANSAC inlier threshold (~3 pixel sigmas)")
+        .add("max_reproj_rms_px", &O::max_reproj_rms_px, positive<double>(), "px",
+             "rms reprojection error of the window after optimization at most")
+        .add("gravity_norm_tolerance_m_s2", &O::gravity_norm_tolerance_m_s2, positive<double>(), "m/s^2",
+             "the aligned gravity's magnitude may differ from gravity_m_s2 by this much")
+        .add("max_scale_rel_std", &O::max_scale_rel_std, checks::interval(0.0, true, 1.0, true), "",
+             "relative std of the metric scale at most (weak excitation: refused)")
+        .add("max_rotation_residual_deg", &O::max_rotation_residual_deg, positive<double>(), "deg",
+             "gyro-vs-vision rotation residual per keyframe pair at most")
+        .add("max_imu_chi2_per_dof", &O::max_imu_chi2_per_dof, positive<double>(), "",
+             "whitened pre-integration residuals after optimization, per dof, at most")
+        .add("max_iterations", &O::max_iterations, atLeast(1), "count", "window optimization iterations")
+        .add("bg_prior_std_rad_s", &O::bg_prior_std_rad_s, positive<double>(), "rad/s",
+             "prior std of the gyro bias in the window optimization")
+        .add("ba_prior_std_m_s2", &O::ba_prior_std_m_s2, positive<double>(), "m/s^2",
+             "prior std of the accelerometer bias in the window optimization")
+        .add("yaw_std_rad", &O::yaw_std_rad, positive<double>(), "rad",
+             "initial yaw std (unobservable: a gauge, as for the still start)")
+        .add("position_std_m", &O::position_std_m, positive<double>(), "m",
+             "initial position std (the origin is put at the last frame)")
+        .add("covariance_inflation", &O::covariance_inflation, atLeast(1.0), "",
+             "variance multiplier on the window's marginal at the handover")
+        .add("min_roll_pitch_std_rad", &O::min_roll_pitch_std_rad, atLeast(0.0), "rad",
+             "floor added (as a variance) after inflation")
+        .add("min_vel_std_m_s", &O::min_vel_std_m_s, atLeast(0.0), "m/s", "velocity std floor")
+        .add("min_bg_std_rad_s", &O::min_bg_std_rad_s, atLeast(0.0), "rad/s", "gyro bias std floor")
+        .add("min_ba_std_m_s2", &O::min_ba_std_m_s2, atLeast(0.0), "m/s^2", "accelerometer bias std floor")
+        .add("keep_window", &O::keep_window, checks::any<bool>(), "",
+             "the initializer's keyframes become the first clones, their tracks go on")
+        .rule("min_window_s <= window_s", [](const O& o) {
+          return o.min_window_s <= o.window_duration_s ? std::string() : "min_window_s must be <= window_s";
+        })
+        .rule("max_window_s >= window_s", [](const O& o) {
+          return o.max_window_s >= o.window_duration_s ? std::string() : "max_window_s must be >= window_s";
+        })
+        .rule("min_keyframe_dt_s <= window_s / 3", [](const O& o) {
+          return o.min_keyframe_dt_s * 3 <= o.window_duration_s ? std::string()
+                                                                : "min_keyframe_dt_s must be <= window_s / 3";
+        })
+        .rule("(max_keyframes - 1) x min_keyframe_dt_s >= max_window_s (the keyframe cap must not cut the longest window short)", [](const O& o) {
+          // The keyframe cap must not cut the longest window short (a silent cap hid a longer setting).
+          const double span_s = (o.max_keyframes - 1) * o.min_keyframe_dt_s;
+          if (!(o.min_keyframe_dt_s > 0.0 && o.max_window_s > span_s + 1e-9)) return std::string();
+          std::ostringstream os;
+          os << "max_window_s (" << o.max_window_s << " s) is longer than max_keyframes (" << o.max_keyframes
+             << ") keyframes min_keyframe_dt_s (" << o.min_keyframe_dt_s << " s) apart can span (" << span_s << " s)";
+          return os.str();
+        });
+    return l;
+  }();
+  return list;
+}
+
 std::string DynamicInitOptions::validate() const {
-  if (!positive(window_duration_s)) return "window_duration_s";
-  if (!positive(min_window_s) || min_window_s > window_duration_s) return "min_window_s";
-  if (!(max_window_s >= window_duration_s) || !std::isfinite(max_window_s)) return "max_window_s";
-  if (!(min_keyframe_dt_s >= 0.0) || min_keyframe_dt_s * 3 > window_duration_s) return "min_keyframe_dt_s";
-  if (max_keyframes < 3) return "max_keyframes";
-  // The keyframe cap must not cut the longest window short (a silent cap hid a longer setting).
-  const double keyframes_span_s = (max_keyframes - 1) * min_keyframe_dt_s;
-  if (min_keyframe_dt_s > 0.0 && max_window_s > keyframes_span_s + 1e-9) {
-    std::ostringstream os;
-    os << "max_window_s (" << max_window_s << " s) is longer than max_keyframes (" << max_keyframes
-       << ") keyframes min_keyframe_dt_s (" << min_keyframe_dt_s << " s) apart can span (" << keyframes_span_s << " s)";
-    return os.str();
-  }
-  if (!positive(focal_px)) return "focal_px";
-  if (!positive(pixel_noise_px)) return "pixel_noise_px";
-  if (!(min_parallax_deg >= 0.0) || min_parallax_deg > 45.0) return "min_parallax_deg";
-  if (min_tracks < 8) return "min_tracks";  // the essential matrix needs 5, RANSAC more
-  if (min_landmarks < 8) return "min_landmarks";
-  if (!positive(ransac_threshold_px)) return "ransac_threshold_px";
-  if (!positive(max_reproj_rms_px)) return "max_reproj_rms_px";
+  std::string e = dynamicInitOptionList().errorText(*this);
+  auto add = [&e](const std::string& m) { e += (e.empty() ? "" : "\n") + m; };
+  // The four the estimator fills from its own options.
+  if (!positive(focal_px)) add("focal_px must be > 0");
+  if (!positive(pixel_noise_px)) add("pixel_noise_px must be > 0");
   const std::string n = imu_noise.validate();
-  if (!n.empty()) return "imu_noise." + n;
-  if (!positive(gravity_norm_m_s2)) return "gravity_norm_m_s2";
-  if (!positive(gravity_norm_tolerance_m_s2) || gravity_norm_tolerance_m_s2 >= gravity_norm_m_s2)
-    return "gravity_norm_tolerance_m_s2";
-  if (!positive(max_scale_rel_std) || max_scale_rel_std >= 1.0) return "max_scale_rel_std";
-  if (!positive(max_rotation_residual_deg)) return "max_rotation_residual_deg";
-  if (!positive(max_imu_chi2_per_dof)) return "max_imu_chi2_per_dof";
-  if (max_iterations < 1) return "max_iterations";
-  if (!positive(bg_prior_std_rad_s)) return "bg_prior_std_rad_s";
-  if (!positive(ba_prior_std_m_s2)) return "ba_prior_std_m_s2";
-  if (!positive(yaw_std_rad)) return "yaw_std_rad";
-  if (!positive(position_std_m)) return "position_std_m";
-  if (!(covariance_inflation >= 1.0) || !std::isfinite(covariance_inflation)) return "covariance_inflation";
-  if (!(min_roll_pitch_std_rad >= 0.0)) return "min_roll_pitch_std_rad";
-  if (!(min_vel_std_m_s >= 0.0)) return "min_vel_std_m_s";
-  if (!(min_bg_std_rad_s >= 0.0)) return "min_bg_std_rad_s";
-  if (!(min_ba_std_m_s2 >= 0.0)) return "min_ba_std_m_s2";
-  return "";
+  if (!n.empty()) add("imu_noise." + n);
+  if (!positive(gravity_norm_m_s2)) add("gravity_norm_m_s2 must be > 0");
+  if (!(gravity_norm_tolerance_m_s2 < gravity_norm_m_s2)) add("gravity_norm_tolerance_m_s2 must be < gravity_norm_m_s2");
+  return e;
 }
 
 DynamicInitializer::DynamicInitializer(const DynamicInitOptions& opt, const Extrinsics& extrinsics)

@@ -27,6 +27,12 @@ class ParamSource {
   virtual bool getDoubleList(const std::string& key, std::vector<double>* value, std::string* why) const = 0;
   // Where the values come from, for messages: "config/euroc.yaml", "ROS parameters under /msckf".
   virtual std::string describe() const = 0;
+  // Every leaf key under prefix ("estimator"), as full keys ("estimator/max_clones"); a source that
+  // cannot list its keys returns none (then unknown keys go unreported).
+  virtual std::vector<std::string> keysUnder(const std::string& prefix) const {
+    (void)prefix;
+    return {};
+  }
 };
 
 // Collects the errors of many reads so that one start-up reports every bad parameter at once.
@@ -52,6 +58,8 @@ class ParamReader {
   bool optional(const std::string& key, std::string* value);
 
   bool has(const std::string& key) const { return source_.has(full(key)); }
+  // The source's leaf keys under prefix, relative to this reader's own prefix.
+  std::vector<std::string> keysUnder(const std::string& prefix) const;
   // Records an error about a key (e.g. a value out of range found by the caller).
   void fail(const std::string& key, const std::string& message);
   // Records an error that already names its parameter (e.g. an options struct's validate()).

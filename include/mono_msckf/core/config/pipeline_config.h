@@ -11,14 +11,16 @@
 //                  (optional, overrides the values above; relative paths are relative to the config)
 //   imu/...        gyroscope_noise_density, gyroscope_random_walk, accelerometer_noise_density,
 //                  accelerometer_random_walk, rate_hz
-//   frontend/...   FrontendOptions (detector/, klt/, ransac/, orb_gate/ and the top-level fields)
-//   estimator/...  EstimatorOptions (propagation, extrinsics prior, measurement, window, triangulation,
-//                  static initialization, frame queue, health)
+//   frontend/...   FrontendOptions (frontendOptionList(): detector/, klt/, ransac/, orb_gate/, ...)
+//   estimator/...  EstimatorOptions (estimatorOptionList())
+// frontend/ and estimator/ keys are all optional (a missing one keeps its default); a key their lists
+// do not know is an error. docs/parameters.md lists every key with its default, unit and check.
 #pragma once
 
 #include <memory>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "mono_msckf/core/camera/calibration.h"
 #include "mono_msckf/core/camera/calibration_writer.h"
@@ -51,8 +53,10 @@ struct PipelineConfig {
 void readPipelineConfig(ParamReader* reader, const std::string& base_dir, PipelineConfig* out);
 
 // Convenience for the offline runner and tests: a YAML file -> validated config. False with every
-// error (one per line) in *errors.
-bool loadPipelineConfigFile(const std::string& path, PipelineConfig* out, std::string* errors);
+// error (one per line) in *errors. overrides: "section/key=value" (OverrideParamSource), applied on
+// top of the file.
+bool loadPipelineConfigFile(const std::string& path, PipelineConfig* out, std::string* errors,
+                            const std::vector<std::string>& overrides = {});
 
 // An EuRoC ASL folder carries its own calibration: when <root>/mav0/cam0/sensor.yaml and
 // <root>/mav0/imu0/sensor.yaml exist, their camera and IMU values replace the config's (filter and

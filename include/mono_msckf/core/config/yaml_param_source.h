@@ -24,6 +24,7 @@ class YamlParamSource : public ParamSource {
   bool getString(const std::string& key, std::string* value, std::string* why) const override;
   bool getDoubleList(const std::string& key, std::vector<double>* value, std::string* why) const override;
   std::string describe() const override { return name_; }
+  std::vector<std::string> keysUnder(const std::string& prefix) const override;
 
   // Follows a '/'-separated key path; nullptr if a step is missing.
   const YamlNode* node(const std::string& key) const;

@@ -20,6 +20,7 @@
 #include <deque>
 #include <string>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/types/health.h"
 
 namespace mono_msckf {
@@ -37,6 +38,8 @@ struct HealthMonitorOptions {
                                           //   (threshold - healthy value); healthy: 0, NIS 1
   double diverged_after_s = 1.5;          // failing checks this long (data time) = diverged [s]
 };
+// Keys (under estimator/health_) and checks (config/option_list.h).
+const OptionList<HealthMonitorOptions>& healthMonitorOptionList();
 
 // What one processed frame contributes.
 struct FrameHealthInput {

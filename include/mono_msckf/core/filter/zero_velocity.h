@@ -15,6 +15,7 @@
 
 #include "mono_msckf/core/filter/chi2.h"
 #include "mono_msckf/core/filter/state.h"
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/types/feature_frame.h"
 
 namespace mono_msckf {
@@ -27,6 +28,8 @@ struct ZeroVelocityOptions {
   double chi2_multiplier = 1.0;       // gate: v' S^-1 v < multiplier * chi2_0.95(3)
   int persist_frames = 10;            // still frames refused in a row before a softened update
 };
+// Keys (under estimator/zupt_) and checks (config/option_list.h).
+const OptionList<ZeroVelocityOptions>& zeroVelocityOptionList();
 
 enum class ZuptResult { kNotStill, kApplied, kRejectedByGate, kFailed, kAppliedSoftened };
 const char* toString(ZuptResult r);

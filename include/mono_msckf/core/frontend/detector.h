@@ -10,6 +10,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "mono_msckf/core/config/option_list.h"
+
 namespace mono_msckf {
 
 struct DetectorOptions {
@@ -32,9 +34,12 @@ struct DetectorOptions {
     const int cells = grid_rows * grid_cols;
     return cells > 0 ? (max_features + cells - 1) / cells : 0;
   }
+  // Every bad value, one per line (optionList()); empty when valid.
   std::string validate() const;
   void print(std::ostream& os) const;
 };
+// Keys under frontend/detector/ (config/option_list.h).
+const OptionList<DetectorOptions>& detectorOptionList();
 
 class GridDetector {
  public:

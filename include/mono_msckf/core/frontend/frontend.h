@@ -43,9 +43,11 @@ struct FrontendOptions {
   double max_mean_intensity = 247.0;
   double min_std_intensity = 3.0;
 
-  std::string validate() const;
+  std::string validate() const;  // every bad value, one per line; empty when valid
   void print(std::ostream& os) const;
 };
+// Every key under frontend/, the components' included (config/option_list.h).
+const OptionList<FrontendOptions>& frontendOptionList();
 
 // What happened to each track in the last frame, for the debug image.
 struct DebugTrack {

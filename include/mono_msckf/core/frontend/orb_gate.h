@@ -22,6 +22,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "mono_msckf/core/config/option_list.h"
+
 namespace mono_msckf {
 
 using OrbDescriptor = std::array<std::uint64_t, 4>;
@@ -63,9 +65,11 @@ struct OrbGateOptions {
   double unmatched_sigma = 32.0;
   int box_px = 5;                 // side of the box whose sums the binary tests compare (odd)
 
-  std::string validate() const;
+  std::string validate() const;  // every bad value, one per line; empty when valid
   void print(std::ostream& os) const;
 };
+// Keys under frontend/orb_gate/ (config/option_list.h).
+const OptionList<OrbGateOptions>& orbGateOptionList();
 
 GateDecision classifyOrbDistance(int distance, const OrbGateOptions& options);
 
@@ -102,3 +106,4 @@ class OrbExtractor {
 };
 
 }  // namespace mono_msckf
+

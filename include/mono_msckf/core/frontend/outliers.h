@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/math/quaternion.h"
 
 namespace mono_msckf {
@@ -34,9 +35,11 @@ struct RansacOptions {
   int min_pairs = 8;                    // fewer pairs: everything is kept (not enough to judge)
   std::uint32_t seed = 12345;           // deterministic results, frame after frame
 
-  std::string validate() const;
+  std::string validate() const;  // every bad value, one per line; empty when valid
   void print(std::ostream& os) const;
 };
+// Keys under frontend/ransac/ (config/option_list.h).
+const OptionList<RansacOptions>& ransacOptionList();
 
 struct RansacResult {
   int inliers = 0;

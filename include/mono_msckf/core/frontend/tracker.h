@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "mono_msckf/core/camera/camera_model.h"
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/math/quaternion.h"
 
 namespace mono_msckf {
@@ -25,9 +26,11 @@ struct KltOptions {
   double fb_threshold_px = 1.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
 
-  std::string validate() const;
+  std::string validate() const;  // every bad value, one per line; empty when valid
   void print(std::ostream& os) const;
 };
+// Keys under frontend/klt/ (config/option_list.h).
+const OptionList<KltOptions>& kltOptionList();
 
 class KltTracker {
  public:

@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/imu/imu_types.h"
 
 namespace mono_msckf {
@@ -43,8 +44,10 @@ struct PropagatorOptions {
   double gap_gyro_std_rad_s = 0.1;
   double gap_accel_std_m_s2 = 1.0;
 
-  std::string validate() const;  // empty when valid, else names the parameter
+  std::string validate() const;  // every bad value (the noise's too), one per line; empty when valid
 };
+// The propagation keys under estimator/ (the noise densities come from imu/).
+const OptionList<PropagatorOptions>& propagatorOptionList();
 
 enum class StepStatus {
   kOk,

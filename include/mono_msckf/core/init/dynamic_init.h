@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/types/extrinsics.h"
 #include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/imu/imu_buffer.h"
@@ -69,9 +70,12 @@ struct DynamicInitOptions {
   // tracks seen at the last keyframe from their first window observation.
   bool keep_window = true;
 
-  // Empty when valid, otherwise names the offending field (or says in a sentence what is wrong).
+  // Every bad value, one per line, each naming its key; empty when valid.
   std::string validate() const;
 };
+// Keys (under estimator/dynamic_) and checks of every field but the four the estimator fills from
+// its own options (focal_px, pixel_noise_px, imu_noise, gravity_norm_m_s2).
+const OptionList<DynamicInitOptions>& dynamicInitOptionList();
 
 struct DynamicInitResult {
   ImuState state;                       // at the last frame of the window
