@@ -91,6 +91,20 @@ target_include_directories(mono_msckf_core SYSTEM PUBLIC
 target_link_libraries(mono_msckf_core PUBLIC ${OpenCV_LIBS} ${SUITESPARSE_LIBRARIES} ${YAML_CPP_LIBRARIES})
 
 # ---------------------------------------------------------------------------
+# The simulator's renderer (scripts/mono_msckf_tools/render.py calls it through ctypes): its one
+# implementation, built here rather than by a compiler at run time. Test-data tooling, not part of
+# the filter: built for this CPU with OpenMP, as every render in the README was made. Not in the
+# sanitizer builds (Python loads the normal build's).
+if(NOT MONO_MSCKF_ASAN AND NOT MONO_MSCKF_TSAN)
+  add_library(mono_msckf_render_kernel SHARED ${PROJECT_SOURCE_DIR}/src/sim/render_kernel.cpp)
+  target_compile_options(mono_msckf_render_kernel PRIVATE -O3 -fno-math-errno -march=native)
+  find_package(OpenMP)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(mono_msckf_render_kernel PRIVATE OpenMP::OpenMP_CXX)
+  endif()
+endif()
+
+# ---------------------------------------------------------------------------
 # Tests (gtest) and benchmarks on the core. test/support holds shared test
 # utilities (analytic trajectories, the feature-level simulator).
 enable_testing()

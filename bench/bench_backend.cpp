@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
               "update+QR", "prune", "TOTAL", "feat/upd", "rmsErr m");
   for (int window : {10, 20, 30}) {
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
-    eo.max_clones = window;
+    eo.window.max_clones = window;
     eo.max_track_length = window;
     eo.max_tracked_features_per_update = cap;
     const SimRunResult r = runEstimatorOnSim(d, eo, 5, false);

@@ -37,7 +37,7 @@ def main(argv=None):
         wall.append(time.perf_counter() - w0)
         cpu.append(time.process_time() - c0)
     wall, cpu = np.array(wall) * 1e3, np.array(cpu) * 1e3
-    print(f"scene {scene.describe()}, renderer {'c++' if r.uses_kernel else 'numpy'}, "
+    print(f"scene {scene.describe()}, renderer c++ ({r.lib._name}), "
           f"{a.frames} frames over the flight, load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} cores")
     print(f"render wall time per frame: median {np.median(wall):.1f} ms, p95 "

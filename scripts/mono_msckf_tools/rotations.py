@@ -1,5 +1,8 @@
-"""Vectorised Hamilton-quaternion helpers (w, x, y, z order; arrays of shape (..., 4))."""
+"""Hamilton quaternions in the project's order (w, x, y, z; arrays of shape (..., 4)) on top of
+scipy's Rotation (x, y, z, w). Only what scipy does not do stays here: the product and conjugate of
+quaternions that need not be unit (a quaternion's time derivative), and sign continuity."""
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def quat_mul(a, b):
@@ -22,29 +25,28 @@ def quat_normalize(q):
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def _rotations(q):
+    """scipy Rotation of quaternions (..., 4), w first (scipy's order is x, y, z, w)."""
+    q = np.asarray(q, float).reshape(-1, 4)
+    return Rotation.from_quat(q[:, [1, 2, 3, 0]])
+
+
+def _wxyz(xyzw, lead_shape):
+    return np.asarray(xyzw, float)[..., [3, 0, 1, 2]].reshape(tuple(lead_shape) + (4,))
+
+
 def quat_to_rot(q):
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    q = quat_normalize(q)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    r = np.empty(q.shape[:-1] + (3, 3))
-    r[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    r[..., 0, 1] = 2 * (x * y - w * z)
-    r[..., 0, 2] = 2 * (x * z + w * y)
-    r[..., 1, 0] = 2 * (x * y + w * z)
-    r[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    r[..., 1, 2] = 2 * (y * z - w * x)
-    r[..., 2, 0] = 2 * (x * z - w * y)
-    r[..., 2, 1] = 2 * (y * z + w * x)
-    r[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
+    q = np.asarray(q, float)
+    if q.size == 0:
+        return np.zeros(q.shape[:-1] + (3, 3))
+    return _rotations(q).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
 
 def rot_to_quat(r):
     """Unit quaternions (w >= 0) of rotation matrices (..., 3, 3)."""
-    from scipy.spatial.transform import Rotation
     r = np.asarray(r, float)
-    xyzw = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat()
-    q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
+    q = _wxyz(Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(), (-1,))
     q[q[:, 0] < 0] *= -1
     return q.reshape(r.shape[:-2] + (4,))
 
@@ -52,28 +54,19 @@ def rot_to_quat(r):
 def quat_exp(phi):
     """Quaternion of the rotation vector phi (..., 3)."""
     phi = np.asarray(phi, float)
-    ang = np.linalg.norm(phi, axis=-1, keepdims=True)
-    half = 0.5 * ang
-    # sin(x/2)/x with its Taylor series near 0 (avoids 0/0).
-    k = np.where(ang > 1e-8, np.sin(half) / np.maximum(ang, 1e-300), 0.5 - ang ** 2 / 48.0)
-    return np.concatenate([np.cos(half), k * phi], axis=-1)
+    return _wxyz(Rotation.from_rotvec(phi.reshape(-1, 3)).as_quat(), phi.shape[:-1])
 
 
 def quat_log(q):
     """Rotation vector of unit quaternions (shortest rotation)."""
-    q = quat_normalize(q)
-    q = np.where(q[..., :1] < 0, -q, q)
-    v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    ang = 2.0 * np.arctan2(s, q[..., :1])
-    k = np.where(s > 1e-12, ang / np.maximum(s, 1e-300), 2.0)
-    return k * v
+    q = np.asarray(q, float)
+    return _rotations(q).as_rotvec().reshape(q.shape[:-1] + (3,))
 
 
 def rot_angle_deg(q_a, q_b):
     """Angle in degrees of the rotation between q_a and q_b."""
-    d = quat_mul(quat_conj(q_a), q_b)
-    return np.degrees(np.linalg.norm(quat_log(d), axis=-1))
+    q_a, q_b = np.broadcast_arrays(np.asarray(q_a, float), np.asarray(q_b, float))
+    return np.degrees((_rotations(q_a).inv() * _rotations(q_b)).magnitude()).reshape(q_a.shape[:-1])
 
 
 def make_sign_continuous(q):

@@ -19,7 +19,7 @@ from .bag import BagWriter, TimeOrderedBag
 from .camera import CameraModel, load_camera_yaml
 from .errors import InputError
 from .imu import ImuOptions, draw_imu_errors, synthesize_imu
-from .render import FastRenderer, _kernel_build_dir
+from .render import Renderer, cache_dir
 from .scene import build_scene
 from .textures import cached_atlas
 from .trajectory import BUILTIN_NAMES, make_trajectory
@@ -176,11 +176,11 @@ def build_world(traj, camera, seed, image_noise, texture_size=2048, render_camer
     rng_scene = np.random.default_rng([seed, 1])
     ts = np.linspace(traj.t_begin_s, traj.t_end_s, 4000)
     _, p_cam = camera_pose(traj, camera, ts)
-    atlas = cached_atlas(seed, N_TILES, texture_size, _kernel_build_dir())
+    atlas = cached_atlas(seed, N_TILES, texture_size, cache_dir())
     # texel size follows the tile size so that a wall looks the same whatever the tile size
     scene = build_scene(np.vstack([traj.position(ts), p_cam]), rng_scene, N_TILES,
                         texel_scale=2048.0 / texture_size)
-    renderer = FastRenderer(camera if render_camera is None else render_camera, scene, atlas,
+    renderer = Renderer(camera if render_camera is None else render_camera, scene, atlas,
                             image_noise=image_noise)
     return scene, renderer
 
@@ -309,7 +309,7 @@ def run(args):
         "trajectory": traj.name, "out": os.path.abspath(args.out), "seed": args.seed,
         "duration_s": traj.t_end_s, "still_s": args.still, "frames": n_cam, "imu_samples": n_imu,
         "camera": f"{camera.source} {camera.width}x{camera.height} @ {camera.rate_hz:g} Hz",
-        "scene": scene.describe(), "render_kernel": "c++" if renderer.uses_kernel else "numpy",
+        "scene": scene.describe(), "render_kernel": "c++",
         "render_fps": n_cam / max(render_s, 1e-9),
         "fit_rms_pos_m": info["fit_rms_pos_m"], "fit_rms_rot_deg": info["fit_rms_rot_deg"],
         "imu_noise": imu_opts.noise, "vibration": args.vibration if imu_opts.noise else "off",

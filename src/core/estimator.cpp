@@ -22,6 +22,7 @@
 #include "mono_msckf/core/filter/window.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/init/dynamic_init.h"
+#include "mono_msckf/core/imu/imu_wait_queue.h"
 #include "mono_msckf/core/init/static_init.h"
 
 namespace mono_msckf {
@@ -61,16 +62,14 @@ struct Estimator::Impl {
       : opt(o),
         propagator(o.propagator),
         imu(o.imu_buffer_capacity, o.max_abs_gyro_rad_s, o.max_abs_accel_m_s2),
-        init(o),
+        init(o.static_init, o.propagator.gravity_in_w),
         dynamic(dynamicInitOptions(o), o.extrinsics),
         features(o.max_map_features),
-        chi2(0.95, 4 * o.max_clones + 8),
-        monitor(o.health_monitor) {
-    tri.min_parallax_rad = o.min_parallax_rad;
-    tri.min_depth_m = o.min_depth_m;
-    tri.max_depth_m = o.max_depth_m;
-    tri.max_reprojection_rms = o.pixelToNormalized(o.max_reprojection_px);
-    tri.max_iterations = o.triangulation_max_iterations;
+        chi2(0.95, 4 * o.window.max_clones + 8),
+        monitor(o.health_monitor),
+        pending(o.max_pending_frames, o.max_frame_imu_wait_s) {
+    tri = o.triangulation;
+    tri.focal_px = o.focal_length_px;
     upd.sigma2 = std::pow(o.pixelToNormalized(o.pixel_noise_std_px), 2);
     resetState();
   }
@@ -199,7 +198,8 @@ struct Estimator::Impl {
   void restorePrior(int i, const Eigen::VectorXd& var);
   // IMU time of a frame: its stamp (already shifted by the configured timeshift) plus t_d.
   double imuTime(const FeatureFrame& f) const { return f.t_s + state.time_offset_s; }
-  void drainPending();
+  // Processes the queued frames the IMU now covers; drops those that waited too long (*warning).
+  void drainPending(std::string* warning);
   Health monitorHealth(const EstimatorOutput& out, std::string* message, HealthStatistics* stats);
 
   EstimatorOptions opt;
@@ -228,7 +228,7 @@ struct Estimator::Impl {
   int intrinsics_resets = 0;
   double last_intrinsics_warn_t = -1e300;
   int zupt_refused_in_row = 0;  // still frames whose zero-velocity update the gate refused, in a row
-  std::deque<FeatureFrame> pending;
+  ImuWaitQueue<FeatureFrame> pending;
   std::deque<EstimatorOutput> outputs;
   std::unordered_map<std::uint64_t, FeatureObservation> landmark_obs;  // this frame's, by track id
   FeatureFrame tracks_frame;  // this frame without the landmark observations
@@ -289,7 +289,7 @@ void Estimator::Impl::addWindowClones(const DynamicInitResult& r, const FeatureF
 bool Estimator::Impl::tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why) {
   if (!init.stillLongEnough()) {
     *why = std::string("scene: ") + toString(st) + ", still frames " + std::to_string(init.stillFrames()) + "/" +
-           std::to_string(opt.still_min_frames);
+           std::to_string(opt.static_init.min_frames);
     return false;
   }
   StaticInitResult r;
@@ -601,14 +601,14 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   }
 
   t0 = Clock::now();
-  for (int k = selectCloneToRemove(state, opt); k >= 0; k = selectCloneToRemove(state, opt)) {
+  for (int k = selectCloneToRemove(state, opt.window); k >= 0; k = selectCloneToRemove(state, opt.window)) {
     features.removeClone(state.clones[k].id);
     removeClone(k, &state);
   }
   out->timings.prune_ms = msSince(t0);
 
   std::string msg;
-  out->health = checkHealth(state, opt, &msg, next_clone_id % static_cast<std::uint64_t>(opt.psd_check_period_frames) == 0);
+  out->health = checkHealth(state, opt.health_limits, &msg, next_clone_id % static_cast<std::uint64_t>(opt.psd_check_period_frames) == 0);
   // Sane numbers: are they still consistent with the measurements?
   if (out->health == Health::kOk) out->health = monitorHealth(*out, &msg, &out->health_stats);
   out->health_message = msg;
@@ -695,15 +695,19 @@ bool Estimator::Impl::keepIntrinsicsPlausible(std::string* warning) {
   return false;
 }
 
-void Estimator::Impl::drainPending() {
-  while (!pending.empty() && !imu.empty() && imu.back().t_s >= imuTime(pending.front())) {
+void Estimator::Impl::drainPending(std::string* warning) {
+  auto covered = [this](const FeatureFrame& f) { return !imu.empty() && imu.back().t_s >= imuTime(f); };
+  pending.release(covered, [this, warning](FeatureFrame&& f, bool is_covered) {
+    if (!is_covered) {
+      setWarning(warning, "a frame waited too long for its IMU and was dropped");
+      return;
+    }
     EstimatorOutput o;
     std::string w;
-    processFrame(pending.front(), &o, &w);
-    pending.pop_front();
+    processFrame(f, &o, &w);
     if (outputs.size() >= kMaxOutputs) outputs.pop_front();
     outputs.push_back(o);
-  }
+  });
 }
 
 Estimator::Estimator(const EstimatorOptions& options) {
@@ -726,7 +730,7 @@ bool Estimator::addImu(const ImuSample& s, std::string* warning) {
   if (m.initialized && !m.diverged && had && prev.t_s >= m.fast.t_s) {
     m.propagator.propagate(prev, s, &m.fast, nullptr, nullptr);
   }
-  if (!m.pending.empty()) m.drainPending();
+  if (!m.pending.empty()) m.drainPending(nullptr);
   return true;
 }
 
@@ -755,19 +759,15 @@ bool Estimator::addFeatures(const FeatureFrame& frame, EstimatorOutput* out, std
     return false;
   }
   m.last_frame_t = frame.t_s;
-  // Frames wait for their IMU; ones that waited too long (measured on newer frames) go.
-  while (!m.pending.empty() &&
-         (m.pending.size() >= m.opt.max_pending_frames || frame.t_s - m.pending.front().t_s > m.opt.max_frame_imu_wait_s)) {
-    m.pending.pop_front();
-    setWarning(warning, "a frame waited too long for its IMU and was dropped");
-  }
-  if (m.imu.empty() || m.imu.back().t_s < m.imuTime(frame) || !m.pending.empty()) {
-    m.pending.push_back(frame);
-    out->frame_processed = false;
-    if (warning && warning->empty()) *warning = "frame queued until its IMU arrives";
-    return true;
-  }
-  return m.processFrame(frame, out, warning);
+  // Frames wait for their IMU (core/imu/imu_wait_queue.h); ones that waited too long, measured on
+  // newer frames, go.
+  if (m.pending.empty() && !m.imu.empty() && m.imu.back().t_s >= m.imuTime(frame))
+    return m.processFrame(frame, out, warning);
+  m.pending.push(frame, frame.t_s);
+  out->frame_processed = false;
+  m.drainPending(warning);
+  if (warning && warning->empty()) *warning = "frame queued until its IMU arrives";
+  return true;
 }
 
 void Estimator::reset() { impl_->resetState(); }

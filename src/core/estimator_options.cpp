@@ -4,14 +4,6 @@
 
 namespace mono_msckf {
 
-const char* toString(PruningPolicy p) {
-  switch (p) {
-    case PruningPolicy::kOldest: return "oldest";
-    case PruningPolicy::kKeyframe: return "keyframe";
-  }
-  return "unknown";
-}
-
 const char* toString(InitMode m) {
   switch (m) {
     case InitMode::kAuto: return "auto";
@@ -68,18 +60,11 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
         .add("use_fej", &O::use_fej, any<bool>(), "",
              "first-estimate Jacobians for propagation and clones (keeps yaw unobservable)");
     // Sliding window and track management (paper 6.3)
-    l.add("max_clones", &O::max_clones, atLeast(3), "count", "window size: camera clones kept")
+    l.nest("", &O::window, windowOptionList())
         .add("max_track_length", &O::max_track_length, atLeast(4), "frames",
              "a track this long is used while still tracked")
         .add("min_track_length", &O::min_track_length, atLeast(3), "frames",
              "observations needed to use a feature (2 leave 1 row after the nullspace projection)")
-        .addEnum<PruningPolicy>("pruning", &O::pruning,
-                                {{"oldest", PruningPolicy::kOldest}, {"keyframe", PruningPolicy::kKeyframe}},
-                                "which clone leaves a full window (measured in test_filter_window)")
-        .add("keyframe_min_translation_m", &O::keyframe_min_translation_m, positive<double>(), "m",
-             "keyframe pruning: a clone closer than this ...")
-        .add("keyframe_min_rotation_rad", &O::keyframe_min_rotation_rad, positive<double>(), "rad",
-             "... and turned less than this is redundant")
         .add("max_map_features", &O::max_map_features, atLeast<std::size_t>(10), "count",
              "tracks kept at most (bounded memory)")
         .add("max_features_per_update", &O::max_features_per_update, atLeast(1), "count",
@@ -94,55 +79,22 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
         .add("slam_point_drift_px", &O::slam_point_drift_px, atLeast(0.0), "px/sqrt(frame)",
              "slowly varying track error as a random walk of a SLAM point across the view");
     // Triangulation
-    l.add("min_parallax_rad", &O::min_parallax_rad, atLeast(0.0), "rad",
-          "largest ray angle between two observations must exceed this")
-        .add("min_depth_m", &O::min_depth_m, positive<double>(), "m", "point depth in every observing camera at least")
-        .add("max_depth_m", &O::max_depth_m, positive<double>(), "m", "... and at most")
-        .add("max_reprojection_px", &O::max_reprojection_px, positive<double>(), "px",
-             "rms reprojection error after refinement at most")
-        .add("triangulation_max_iterations", &O::triangulation_max_iterations, atLeast(1), "count",
-             "Gauss-Newton iterations");
+    l.nest("", &O::triangulation, triangulationOptionList());
     // Static initialization (paper Algorithm 1)
-    l.add("still_max_displacement_px", &O::still_max_displacement_px, positive<double>(), "px",
-          "max feature motion between frames to call the scene still")
-        .add("still_displacement_quantile", &O::still_displacement_quantile, checks::interval(0.0, true, 1.0, false),
-             "", "quantile of the track displacements judged, not the max (a few tracks jump under gain jitter)")
-        .add("still_min_frames", &O::still_min_frames, atLeast(2), "frames",
-             "consecutive still frames before initializing (0.85 s at 20 Hz)")
-        .add("still_min_tracked_features", &O::still_min_tracked_features, atLeast(1), "count",
-             "fewer tracked features: cannot judge motion")
-        .add("still_max_imu_gap_s", &O::still_max_imu_gap_s, positive<double>(), "s",
-             "a longer IMU gap in the still interval: wait")
-        .add("still_max_window_s", &O::still_max_window_s, positive<double>(), "s",
-             "IMU averaged over at most the last this much of the still interval")
-        .add("still_max_accel_std_m_s2", &O::still_max_accel_std_m_s2, positive<double>(), "m/s^2",
-             "accel std beyond this: not still (rotor vibration ~0.5)")
-        .add("still_max_gyro_std_rad_s", &O::still_max_gyro_std_rad_s, positive<double>(), "rad/s",
-             "gyro std beyond this: not still")
-        .add("init_roll_pitch_std_rad", &O::init_roll_pitch_std_rad, positive<double>(), "rad",
-             "initial std of roll and pitch")
-        .add("init_yaw_std_rad", &O::init_yaw_std_rad, positive<double>(), "rad",
-             "initial std of yaw (unobservable, arbitrary: near zero)")
-        .add("init_pos_std_m", &O::init_pos_std_m, positive<double>(), "m", "initial std of position")
-        .add("init_vel_std_m_s", &O::init_vel_std_m_s, positive<double>(), "m/s", "initial std of velocity")
-        .add("init_bg_std_rad_s", &O::init_bg_std_rad_s, positive<double>(), "rad/s", "initial std of the gyro bias")
-        .add("init_ba_std_m_s2", &O::init_ba_std_m_s2, positive<double>(), "m/s^2",
-             "initial std of the accelerometer bias")
+    l.nest("", &O::static_init, staticInitOptionList())
         .add("waiting_log_period_s", &O::waiting_log_period_s, positive<double>(), "s",
              "throttle of the \"waiting for a still scene\" message");
     // Zero-velocity update while the scene is still
     l.nest("zupt_", &O::zupt, zeroVelocityOptionList());
-    // Frame queue (IMU arriving after the image, as between nodelets)
+    // Frames waiting for their IMU (the filter's and the image nodelet's queue)
     l.add("max_pending_frames", &O::max_pending_frames, atLeast<std::size_t>(1), "count",
-          "frames waiting for their IMU at most; oldest dropped beyond")
-        .add("max_frame_imu_wait_s", &O::max_frame_imu_wait_s, positive<double>(), "s",
-             "a frame waiting longer than this (in newer-frame time) is dropped");
+          "frames (images in the image nodelet) waiting for the IMU covering their time, at most; the oldest "
+          "leave beyond")
+        .add("max_frame_imu_wait_s", &O::max_frame_imu_wait_s, checks::interval(0.0, true, 10.0, false), "s",
+             "a frame waiting longer than this (in newer-frame time) leaves the queue: the filter drops it, the "
+             "front-end tracks it without the gyro prediction (5x play on a busy machine: IMU may lag)");
     // Health: a failed check resets the filter
-    l.add("max_speed_m_s", &O::max_speed_m_s, positive<double>(), "m/s", "speed beyond this: diverged")
-        .add("max_gyro_bias_rad_s", &O::max_gyro_bias_rad_s, positive<double>(), "rad/s",
-             "gyro bias beyond this: diverged")
-        .add("max_accel_bias_m_s2", &O::max_accel_bias_m_s2, positive<double>(), "m/s^2",
-             "accelerometer bias beyond this: diverged")
+    l.nest("", &O::health_limits, healthLimitsOptionList())
         .add("psd_check_period_frames", &O::psd_check_period_frames, atLeast(1), "frames",
              "full covariance (LDLT) check every N frames; finiteness and diagonal every frame")
         .nest("health_", &O::health_monitor, healthMonitorOptionList());
@@ -158,13 +110,11 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
        return o.max_track_length > o.min_track_length ? std::string() : "max_track_length must be > min_track_length";
      })
         .rule("max_track_length <= max_clones (else tracks lose observations to pruning)", [](const O& o) {
-          return o.max_track_length <= o.max_clones
+          return o.max_track_length <= o.window.max_clones
                      ? std::string()
                      : "max_track_length must be <= max_clones (else tracks lose observations to pruning)";
         })
-        .rule("max_depth_m > min_depth_m", [](const O& o) {
-          return o.max_depth_m > o.min_depth_m ? std::string() : "max_depth_m must be > min_depth_m";
-        });
+;
     return l;
   }();
   return list;

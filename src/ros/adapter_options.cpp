@@ -23,9 +23,6 @@ const OptionList<AdapterOptions>& adapterOptionList() {
              "IMU subscriber queue (5 s at 200 Hz: nothing lost at 5x play); IMU must never be dropped")
         .add("image_queue_size", &O::image_queue_size, atLeast(1), "images", "image subscriber queue")
         .add("features_queue_size", &O::features_queue_size, atLeast(1), "frames", "features subscriber queue")
-        .add("max_imu_wait_s", &O::max_imu_wait_s, checks::interval(0.0, true, 10.0, false), "s",
-             "an image waits for IMU covering its time until an image this much newer arrives (5x play on a "
-             "busy machine: IMU may lag)")
         .add("time_jump_reset_s", &O::time_jump_reset_s, positive<double>(), "s",
              "a timestamp this far behind the newest may be a jump back (bag looped)")
         .add("time_jump_ahead_s", &O::time_jump_ahead_s, positive<double>(), "s",

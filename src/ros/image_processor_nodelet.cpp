@@ -28,6 +28,8 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
+  pending_.reset(new ImuWaitQueue<PendingImage>(config_.estimator.max_pending_frames,
+                                                config_.estimator.max_frame_imu_wait_s));
   image_time_.setTimeOptions(ros_.timeGuard());
   imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
 
@@ -50,7 +52,7 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
   // A new Frontend: its IMU buffer holds samples from the old timeline and would refuse the new ones.
   // The stream checks follow the stamps themselves and are kept (see MsckfNodelet::resetLocked).
   frontend_ = makeFrontend(config_);
-  pending_.clear();
+  pending_->clear();
   ++restarts_;
 }
 
@@ -153,31 +155,22 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
                        r.missing, r.t_s, r.gap_s, image_time_.missing());
         break;
     }
-    pending_.push_back(r.item);
-  }
-  while (pending_.size() > static_cast<std::size_t>(ros_.image_queue_size)) {
-    ++images_dropped_;
-    NODELET_WARN_THROTTLE(1.0, "image at %.6f dropped: no IMU up to its time and the wait queue is full",
-                          pending_.front().t_s);
-    pending_.pop_front();
+    pending_->push(r.item, r.item.t_s);
   }
   processReadyLocked();
 }
 
 void ImageProcessorNodelet::processReadyLocked() {
-  while (true) {
+  // The IMU that arrived while an image was processed counts for the next one: drained per image.
+  auto covered = [this](const PendingImage& p) {
     drainImuLocked();
-    if (pending_.empty()) return;
-    const PendingImage& p = pending_.front();
-    const bool covered = imu_.check().hasStamp() && imu_.check().lastStamp() >= p.t_s;
-    const bool waited_enough = pending_.back().t_s - p.t_s > ros_.max_imu_wait_s;
-    if (!covered && !waited_enough) return;
-    if (!covered)
+    return imu_.check().hasStamp() && imu_.check().lastStamp() >= p.t_s;
+  };
+  pending_->release(covered, [this](PendingImage&& p, bool is_covered) {
+    if (!is_covered)
       NODELET_WARN_THROTTLE(1.0, "image at %.6f processed without IMU up to its time (IMU late or missing)", p.t_s);
-    const PendingImage front = p;
-    pending_.pop_front();
-    processLocked(front);
-  }
+    processLocked(p);
+  });
 }
 
 void ImageProcessorNodelet::processLocked(const PendingImage& p) {

@@ -379,7 +379,7 @@ TEST(OptionLists, EveryBadValueIsReportedAtOnce) {
                            "estimator/max_track_length must be <= max_clones"})
     EXPECT_NE(errors.find(want), std::string::npos) << want;
   EstimatorOptions o;
-  o.max_clones = 2;
+  o.window.max_clones = 2;
   o.zupt.chi2_multiplier = 0.0;
   const std::string v = o.validate();
   EXPECT_EQ(std::count(v.begin(), v.end(), '\n'), 2) << v;  // 3 messages: the two values and max_track_length
@@ -388,7 +388,7 @@ TEST(OptionLists, EveryBadValueIsReportedAtOnce) {
 TEST(OptionLists, OverridesChangeOneValueAndAreChecked) {
   PipelineConfig c;
   ASSERT_EQ(errorsOf(readFile(kConfig), &c, {"estimator/max_clones=25", "frontend/ransac/method=essential"}), "");
-  EXPECT_EQ(c.estimator.max_clones, 25);
+  EXPECT_EQ(c.estimator.window.max_clones, 25);
   EXPECT_EQ(c.frontend.ransac.method, RansacMethod::kEssential);
   EXPECT_EQ(c.estimator.max_track_length, EstimatorOptions().max_track_length);
   EXPECT_NE(errorsOf(readFile(kConfig), nullptr, {"estimator/max_clones"}).find("not of the form"), std::string::npos);

@@ -30,7 +30,7 @@ TEST(EstimatorInput, OptionsValidateNamesTheParameter) {
   std::ostringstream os;
   o.print(os);
   EXPECT_NE(os.str().find("max_clones"), std::string::npos);
-  o.max_track_length = o.max_clones + 5;
+  o.max_track_length = o.window.max_clones + 5;
   EXPECT_NE(o.validate().find("max_track_length"), std::string::npos);
   EXPECT_THROW(Estimator e(o), std::invalid_argument);
   o = EstimatorOptions();
@@ -217,30 +217,30 @@ TEST(EstimatorInput, DetectsDivergence) {
   s.estimate_extrinsics = o.estimate_extrinsics;
   s.P = Eigen::MatrixXd::Identity(s.dim(), s.dim()) * 1e-4;
   std::string msg;
-  EXPECT_EQ(checkHealth(s, o, &msg), Health::kOk) << msg;
+  EXPECT_EQ(checkHealth(s, o.health_limits, &msg), Health::kOk) << msg;
   FilterState bad = s;
   bad.imu.v_b_in_w = Vec3(100, 0, 0);
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("speed"), std::string::npos);
   bad = s;
   bad.imu.bg_rad_s = Vec3(0, 1.0, 0);
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("gyro bias"), std::string::npos);
   bad = s;
   bad.imu.ba_m_s2 = Vec3(0, 0, 5.0);
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("accel bias"), std::string::npos);
   bad = s;
   bad.imu.p_b_in_w.x() = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("non-finite"), std::string::npos);
   bad = s;
   bad.P(3, 4) = bad.P(4, 3) = 1.0;  // indefinite
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   EXPECT_NE(msg.find("positive"), std::string::npos);
   bad = s;
   bad.P(3, 4) = bad.P(4, 3) = 1.001e-4;  // correlation 1.001: only just indefinite, still caught
-  EXPECT_EQ(checkHealth(bad, o, &msg), Health::kDiverged);
+  EXPECT_EQ(checkHealth(bad, o.health_limits, &msg), Health::kDiverged);
   {
     // Singular but PSD, variances from 1e-10 to 1 (a converged t_d beside a wide position prior), with
     // an exact copy of a block (a clone right after augmentation): not flagged.
@@ -254,7 +254,7 @@ TEST(EstimatorInput, DetectsDivergence) {
     P.col(wide.dim() - 1) = P.col(0);
     P(wide.dim() - 1, wide.dim() - 1) = P(0, 0);
     wide.P = 0.5 * (P + P.transpose());
-    EXPECT_EQ(checkHealth(wide, o, &msg), Health::kOk) << msg;
+    EXPECT_EQ(checkHealth(wide, o.health_limits, &msg), Health::kOk) << msg;
   }
 
   // End to end: an IMU with a wrong accelerometer scale (x3) drives the filter to a limit;
@@ -329,6 +329,6 @@ TEST(EstimatorInput, StaleFrameOfAnOldTimelineIsForgottenOnRestart) {
     initialized = est.initialized();
   }
   EXPECT_TRUE(initialized);
-  EXPECT_LE(frames, eo.still_min_frames + 1);
+  EXPECT_LE(frames, eo.static_init.min_frames + 1);
   EXPECT_FALSE(est.restartFrameTimeline()) << "refused once initialized";
 }

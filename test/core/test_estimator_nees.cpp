@@ -96,7 +96,7 @@ GaugeStd gaugeStdAfter(const SimData& d, EstimatorOptions eo, bool visual) {
   // velocity prior would make yaw observable through the velocity.
   Mat15 P0 = Mat15::Zero();
   P0.diagonal() << 1e-5, 1e-5, 1e-5, Vec3::Constant(4e-4), Vec3::Constant(1e-4),
-      Vec3::Constant(eo.init_bg_std_rad_s * eo.init_bg_std_rad_s), Vec3::Constant(eo.init_ba_std_m_s2 * eo.init_ba_std_m_s2);
+      Vec3::Constant(eo.static_init.bg_std_rad_s * eo.static_init.bg_std_rad_s), Vec3::Constant(eo.static_init.ba_std_m_s2 * eo.static_init.ba_std_m_s2);
   Vec15 n_yaw = Vec15::Zero();
   const Vec3 e_z = Vec3::UnitZ();
   n_yaw.segment<3>(kErrTheta) = e_z;

@@ -59,7 +59,7 @@ TEST(EstimatorSim, ExtrinsicsEstimatedFromPerturbedStartOrFixed) {
     while (d.imu[i].t_s <= d.frames[0].t_s) est.addImu(d.imu[i++], &w);
     Mat15 P0 = Mat15::Zero();
     P0.diagonal() << Vec3::Constant(1e-5), Vec3::Constant(4e-4), Vec3::Constant(2.5e-5),
-        Vec3::Constant(eo.init_bg_std_rad_s * eo.init_bg_std_rad_s), Vec3::Constant(eo.init_ba_std_m_s2 * eo.init_ba_std_m_s2);
+        Vec3::Constant(eo.static_init.bg_std_rad_s * eo.static_init.bg_std_rad_s), Vec3::Constant(eo.static_init.ba_std_m_s2 * eo.static_init.ba_std_m_s2);
     ImuState x0 = truthAt(d, d.frames[0].t_s);
     x0.bg_rad_s.setZero();
     x0.ba_m_s2.setZero();
@@ -116,7 +116,7 @@ TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
     clean_so.outlier_prob = 0.0;
     const SimData clean = simulate(clean_so);
     EstimatorOptions eo = defaultSimEstimatorOptions(so);
-    eo.max_reprojection_px = 1000.0;
+    eo.triangulation.max_reprojection_px = 1000.0;
     // The test isolates the gate, so the divergence monitor is off. With the triangulation check off, a
     // quarter of the tracks carries an outlier, and the monitor's NIS over the gate-tested features
     // (rejected ones included) reached 4.7 per dof and reset the run. With the default triangulation

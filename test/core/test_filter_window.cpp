@@ -91,7 +91,7 @@ TEST(FilterWindow, CloneRemovalPolicyMeasurement) {
       const SimData d = simulate(so);
       for (int p = 0; p < 2; ++p) {
         EstimatorOptions eo = defaultSimEstimatorOptions(so);
-        eo.pruning = p == 0 ? PruningPolicy::kOldest : PruningPolicy::kKeyframe;
+        eo.window.pruning = p == 0 ? PruningPolicy::kOldest : PruningPolicy::kKeyframe;
         const SimRunResult r = runEstimatorOnSim(d, eo, 77 + s, true);
         ASSERT_FALSE(r.diverged) << r.message;
         rms[slow][p] += r.rms_pos_err_m / seeds;
@@ -104,7 +104,7 @@ TEST(FilterWindow, CloneRemovalPolicyMeasurement) {
                 "(pos NEES %.2f)\n", slow ? "slow" : "normal", rms[slow][0], nees[slow][0], rms[slow][1], nees[slow][1]);
   // The default (kKeyframe, chosen from this measurement) must not be worse than kOldest on
   // either profile (measured with FEJ: 0.045 vs 0.043 m at normal speed, 0.50 vs 0.67 m in slow motion).
-  EXPECT_EQ(EstimatorOptions().pruning, PruningPolicy::kKeyframe);
+  EXPECT_EQ(EstimatorOptions().window.pruning, PruningPolicy::kKeyframe);
   EXPECT_LT(rms[0][1], 1.2 * rms[0][0] + 0.005);
   EXPECT_LT(rms[1][1], 1.0 * rms[1][0]);
 }

@@ -202,8 +202,8 @@ RunSummary runMonitored(const SimData& d, const EstimatorOptions& eo, unsigned s
   Mat15 P0 = Mat15::Zero();
   P0.diagonal() << Vec3::Constant(init.rot_std_rad * init.rot_std_rad),
       Vec3::Constant(init.vel_std_m_s * init.vel_std_m_s), Vec3::Constant(init.pos_std_m * init.pos_std_m),
-      Vec3::Constant(eo.init_bg_std_rad_s * eo.init_bg_std_rad_s),
-      Vec3::Constant(eo.init_ba_std_m_s2 * eo.init_ba_std_m_s2);
+      Vec3::Constant(eo.static_init.bg_std_rad_s * eo.static_init.bg_std_rad_s),
+      Vec3::Constant(eo.static_init.ba_std_m_s2 * eo.static_init.ba_std_m_s2);
   std::size_t i = 0;
   std::string w;
   auto feedImuUpTo = [&](double t) {

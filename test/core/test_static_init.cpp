@@ -179,7 +179,7 @@ TEST(StaticInit, MovingOrFeaturelessOrNoImuDoesNotInitialize) {
     EXPECT_FALSE(est.initialized());
   }
   {  // IMU missing over the still interval (a 0.5 s hole).
-    StaticInitializer init(eo);
+    StaticInitializer init(eo.static_init, eo.propagator.gravity_in_w);
     ImuBuffer buf;
     for (int k = 0; k < 400; ++k) {
       if (k > 100 && k < 200) continue;
@@ -237,8 +237,8 @@ TEST(StaticInit, ImuStartingLateInitializesOnceTheWindowIsCovered) {
   }
   std::printf("[static init late imu] camera still from 0 s, IMU from 1 s: initialized at %.2f s\n", t_init);
   ASSERT_GT(t_init, 0.0);
-  EXPECT_LE(t_init, 1.0 + eo.still_max_window_s + 0.2);
-  EXPECT_GE(t_init, 1.0 + 0.05 * (eo.still_min_frames - 1) - 0.2);
+  EXPECT_LE(t_init, 1.0 + eo.static_init.max_window_s + 0.2);
+  EXPECT_GE(t_init, 1.0 + 0.05 * (eo.static_init.min_frames - 1) - 0.2);
   EXPECT_LT((out.state.bg_rad_s - Vec3(0.001, -0.002, 0.003)).norm(), 1e-9);
 }
 
@@ -265,9 +265,9 @@ TEST(StaticInit, FirstFrameJustBeforeTheImuDoesNotBlockInitialization) {
     }
   }
   std::printf("[static init] first frame 2 ms before the IMU: initialized at frame %d (still_min_frames %d)\n",
-              frames_at_init, eo.still_min_frames);
+              frames_at_init, eo.static_init.min_frames);
   ASSERT_GT(frames_at_init, 0) << "never initialized";
-  EXPECT_LE(frames_at_init, eo.still_min_frames + 2);
+  EXPECT_LE(frames_at_init, eo.static_init.min_frames + 2);
 }
 
 // The still-scene test on a quantile of the tracks (issue 10): frames of 150 tracks with 0.05 px
@@ -305,12 +305,12 @@ TEST(StillScene, AFewJumpingTracksDoNotRestartTheInterval) {
   // Gain jitter: every frame 3 of 150 tracks jump by 2.5 px (the single largest displacement, the
   // old test, restarted the interval every frame; 3 is 2 % of the tracks).
   EstimatorOptions eo;
-  StaticInitializer det(eo);
+  StaticInitializer det(eo.static_init, eo.propagator.gravity_in_w);
   TrackScene scene(150);
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> pick(0, 149);
   int restarts = 0;
-  for (int k = 0; k < eo.still_min_frames; ++k) {
+  for (int k = 0; k < eo.static_init.min_frames; ++k) {
     FeatureFrame f = scene.frame(k * 0.05, rng);
     for (int j = 0; j < 3; ++j) f.features[pick(rng)].px += Eigen::Vector2f(2.5f, 0.0f);
     f.max_displacement_px = 2.5;
@@ -324,11 +324,11 @@ TEST(StillScene, ReplacedTracksDoNotRestartTheInterval) {
   // An exposure step loses 90 % of the tracks; the front-end detects new ones: measured from their
   // own first frame, the new tracks keep the interval going.
   EstimatorOptions eo;
-  StaticInitializer det(eo);
+  StaticInitializer det(eo.static_init, eo.propagator.gravity_in_w);
   TrackScene scene(150);
   std::mt19937 rng(4);
-  for (int k = 0; k < eo.still_min_frames; ++k) {
-    if (k == eo.still_min_frames / 2) {
+  for (int k = 0; k < eo.static_init.min_frames; ++k) {
+    if (k == eo.static_init.min_frames / 2) {
       TrackScene replaced(0);
       replaced.next_id = 1000;
       for (std::size_t i = 0; i < scene.ids.size(); ++i) {
@@ -343,11 +343,11 @@ TEST(StillScene, ReplacedTracksDoNotRestartTheInterval) {
     }
     const StillStatus st = det.addFrame(scene.frame(k * 0.05, rng));
     // The frame of the step cannot be judged (15 tracks continued): held, not counted.
-    if (k == eo.still_min_frames / 2) EXPECT_EQ(st, StillStatus::kTooFewFeatures);
+    if (k == eo.static_init.min_frames / 2) EXPECT_EQ(st, StillStatus::kTooFewFeatures);
     else EXPECT_EQ(st, StillStatus::kStill) << "frame " << k;
   }
-  EXPECT_EQ(det.stillFrames(), eo.still_min_frames - 1);
-  EXPECT_TRUE(det.addFrame(scene.frame(eo.still_min_frames * 0.05, rng)) == StillStatus::kStill &&
+  EXPECT_EQ(det.stillFrames(), eo.static_init.min_frames - 1);
+  EXPECT_TRUE(det.addFrame(scene.frame(eo.static_init.min_frames * 0.05, rng)) == StillStatus::kStill &&
               det.stillLongEnough());
 }
 
@@ -355,7 +355,7 @@ TEST(StillScene, MotionOfMostTracksIsMotion) {
   EstimatorOptions eo;
   // Frame-to-frame motion of 1.2 px on every track: moving at the second frame.
   {
-    StaticInitializer det(eo);
+    StaticInitializer det(eo.static_init, eo.propagator.gravity_in_w);
     TrackScene scene(150);
     std::mt19937 rng(5);
     EXPECT_EQ(det.addFrame(scene.frame(0.0, rng)), StillStatus::kStill);
@@ -365,11 +365,11 @@ TEST(StillScene, MotionOfMostTracksIsMotion) {
   // A slow drift (0.3 px per frame, below the per-frame threshold) is caught by the motion since
   // the first still frame within 2 * 0.8 / 0.3 ~ 6 frames, and never reaches still_min_frames.
   {
-    StaticInitializer det(eo);
+    StaticInitializer det(eo.static_init, eo.propagator.gravity_in_w);
     TrackScene scene(150);
     std::mt19937 rng(6);
     int longest = 0;
-    for (int k = 0; k < 3 * eo.still_min_frames; ++k) {
+    for (int k = 0; k < 3 * eo.static_init.min_frames; ++k) {
       for (auto& p : scene.px) p += Eigen::Vector2f(0.3f, 0.0f);
       det.addFrame(scene.frame(k * 0.05, rng));
       longest = std::max(longest, det.stillFrames());
@@ -380,11 +380,11 @@ TEST(StillScene, MotionOfMostTracksIsMotion) {
   // A few tracks moving (a person walking through a corner of the view) is not the camera moving:
   // with 15 % of 150 tracks moving 2 px per frame the 0.8 quantile stays on the static ones.
   {
-    StaticInitializer det(eo);
+    StaticInitializer det(eo.static_init, eo.propagator.gravity_in_w);
     TrackScene scene(150);
     std::mt19937 rng(7);
     int moving = 0;
-    for (int k = 0; k < eo.still_min_frames; ++k) {
+    for (int k = 0; k < eo.static_init.min_frames; ++k) {
       for (std::size_t i = 0; i < scene.px.size() * 15 / 100; ++i) scene.px[i] += Eigen::Vector2f(2.0f, 0.0f);
       if (det.addFrame(scene.frame(k * 0.05, rng)) != StillStatus::kStill) ++moving;
     }

@@ -46,7 +46,8 @@ std::vector<Eigen::Vector2d> observe(const Vec3& p, const std::vector<CameraPose
 
 TriangulationOptions options() {
   TriangulationOptions o;
-  o.max_reprojection_rms = 3.0 / kFocal;
+  o.max_reprojection_px = 3.0;
+  o.focal_px = kFocal;
   return o;
 }
 }  // namespace

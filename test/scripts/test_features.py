@@ -9,7 +9,6 @@ import cv2
 import numpy as np
 
 from mono_msckf_tools.camera import CameraModel
-from mono_msckf_tools.render import FastRenderer
 from mono_msckf_tools.simulate import build_world, camera_pose
 from mono_msckf_tools.trajectory import make_trajectory
 

@@ -7,9 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import skip_or_fail
 from mono_msckf_tools.camera import CameraModel
-from mono_msckf_tools.render import FastRenderer, Renderer
+from mono_msckf_tools.render import Renderer
 from mono_msckf_tools.rotations import quat_exp, quat_to_rot
 from mono_msckf_tools.scene import Scene
 from mono_msckf_tools.textures import TextureAtlas
@@ -67,15 +66,12 @@ def camera_pose(yaw_deg, pitch_deg, roll_deg, pos):
     return Rz @ R0 @ Rc @ Rr, np.array(pos, float)
 
 
-@pytest.mark.parametrize("renderer_cls", [FastRenderer, Renderer], ids=["cpp", "numpy"])
 @pytest.mark.parametrize("pose", [(6, -4, 5, [0.45, 0.03, 1.5]), (-12, 8, -10, [0.40, -0.05, 1.55])],
                          ids=["pose_a", "pose_b"])
-def test_checkerboard_corners_match_projection(renderer_cls, pose):
+def test_checkerboard_corners_match_projection(pose):
     cam = CameraModel.euroc_cam0()
     sc, atlas = make_scene()
-    r = renderer_cls(cam, sc, atlas, image_noise=0.0, vignette=0.0)
-    if renderer_cls is FastRenderer and not r.uses_kernel:
-        skip_or_fail("C++ kernel could not be built")
+    r = Renderer(cam, sc, atlas, image_noise=0.0, vignette=0.0)
     R_wc, p_wc = camera_pose(*pose)
     img = r.render(R_wc, p_wc)
     pattern = (COLS - 1, ROWS - 1)
@@ -93,7 +89,7 @@ def test_checkerboard_corners_match_projection(renderer_cls, pose):
     r_px = np.hypot(proj[:, 0] - cam.cx, proj[:, 1] - cam.cy).max()
     pinhole = np.stack([cam.fx * pc[:, 0] / pc[:, 2] + cam.cx, cam.fy * pc[:, 1] / pc[:, 2] + cam.cy], 1)
     dist_px = np.linalg.norm(pinhole - proj, axis=1).max()
-    print(f"\n[render geometry] {renderer_cls.__name__} {pose[:3]}: {len(err)} corners, error mean "
+    print(f"\n[render geometry] {pose[:3]}: {len(err)} corners, error mean "
           f"{err.mean():.3f} px, max {err.max():.3f} px (corners up to {r_px:.0f} px from the "
           f"centre, distortion up to {dist_px:.1f} px)")
     assert dist_px > 10.0

@@ -19,8 +19,8 @@ EstimatorOptions defaultSimEstimatorOptions(const FeatureSimOptions& so) {
     eo.focal_length_px = 0.5 * (so.camera_nominal.fx() + so.camera_nominal.fy());
   }
   eo.pixel_noise_std_px = so.pixel_noise_px;
-  eo.init_bg_std_rad_s = so.bg_init_std_rad_s;
-  eo.init_ba_std_m_s2 = so.ba_init_std_m_s2;
+  eo.static_init.bg_std_rad_s = so.bg_init_std_rad_s;
+  eo.static_init.ba_std_m_s2 = so.ba_init_std_m_s2;
   return eo;
 }
 
@@ -40,8 +40,8 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
   ImuState x0 = truthAt(d, t_init);
   Mat15 P0 = Mat15::Zero();
   P0.diagonal() << Vec3::Constant(init.rot_std_rad * init.rot_std_rad), Vec3::Constant(init.vel_std_m_s * init.vel_std_m_s),
-      Vec3::Constant(init.pos_std_m * init.pos_std_m), Vec3::Constant(eo.init_bg_std_rad_s * eo.init_bg_std_rad_s),
-      Vec3::Constant(eo.init_ba_std_m_s2 * eo.init_ba_std_m_s2);
+      Vec3::Constant(init.pos_std_m * init.pos_std_m), Vec3::Constant(eo.static_init.bg_std_rad_s * eo.static_init.bg_std_rad_s),
+      Vec3::Constant(eo.static_init.ba_std_m_s2 * eo.static_init.ba_std_m_s2);
   x0.bg_rad_s.setZero();
   x0.ba_m_s2.setZero();
   if (perturb) {

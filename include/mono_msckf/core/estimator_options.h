@@ -8,21 +8,21 @@
 
 #include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/config/option_list.h"
+#include "mono_msckf/core/filter/health.h"
 #include "mono_msckf/core/filter/health_monitor.h"
+#include "mono_msckf/core/filter/triangulate.h"
+#include "mono_msckf/core/filter/window.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
 #include "mono_msckf/core/imu/propagator.h"
 #include "mono_msckf/core/init/dynamic_init.h"
+#include "mono_msckf/core/init/static_init.h"
 #include "mono_msckf/core/types/extrinsics.h"
 
 namespace mono_msckf {
 
-// Which clone leaves the window when it is full (see window.h for the measurement behind the default).
-enum class PruningPolicy { kOldest, kKeyframe };
-const char* toString(PruningPolicy p);
-
 // How the filter starts (issue 10): kStatic waits for a still scene (init/static_init.h), kDynamic
 // initializes from motion (init/dynamic_init.h), kAuto takes whichever succeeds first: a scene that
-// is turning still is left to the static initializer until it has had still_min_frames to decide.
+// is turning still is left to the static initializer until it has had static_init.min_frames to decide.
 enum class InitMode { kAuto, kStatic, kDynamic };
 const char* toString(InitMode m);
 
@@ -69,12 +69,9 @@ struct EstimatorOptions {
                                                 //   unobservable (test_estimator_nees; README)
 
   // --- Sliding window and track management (paper 6.3) -----------------------------------------
-  int max_clones = 20;                          // window size N (clones)
+  WindowOptions window;                         // max_clones, pruning (filter/window.h)
   int max_track_length = 20;                    // frames; a track this long is used while tracked
   int min_track_length = 3;                     // observations needed to use a feature
-  PruningPolicy pruning = PruningPolicy::kKeyframe;  // measured in test_filter_window (see window.h)
-  double keyframe_min_translation_m = 0.05;     // kKeyframe: a clone closer than this and
-  double keyframe_min_rotation_rad = 0.035;     //   turned less than this is redundant
   std::size_t max_map_features = 3000;          // tracks kept at most (bounded memory)
   int max_features_per_update = 400;            // features used in one update at most (hard cap)
   int max_tracked_features_per_update = 25;     // still-tracked tracks at max length used per frame
@@ -88,31 +85,11 @@ struct EstimatorOptions {
                                                 //   the point across the view [px per sqrt(frame)]: each frame
                                                 //   adds (drift / f * distance)^2 to the point's variance
 
-  // --- Triangulation ----------------------------------------------------------------------------
-  double min_parallax_rad = 0.01;               // largest ray angle between two observations
-  double min_depth_m = 0.2;                     // in every observing camera
-  double max_depth_m = 60.0;
-  double max_reprojection_px = 3.0;             // rms reprojection error after refinement
-  int triangulation_max_iterations = 10;
+  // --- Triangulation (filter/triangulate.h; its focal_px is filled from focal_length_px) -------
+  TriangulationOptions triangulation;
 
   // --- Static initialization (paper Algorithm 1) ------------------------------------------------
-  double still_max_displacement_px = 0.8;       // max feature motion between frames to call it still
-  double still_displacement_quantile = 0.8;     // quantile of the track displacements judged (not the max:
-                                                //   a few tracks jump under gain jitter)
-  int still_min_frames = 18;                    // consecutive still frames before initializing (0.85 s at 20 Hz)
-  int still_min_tracked_features = 20;          // fewer than this: cannot judge motion
-  double still_max_imu_gap_s = 0.05;            // a longer IMU gap in the still interval: wait
-  double still_max_window_s = 3.0;              // IMU averaged over the last <= this much of the
-                                                //   still interval (a long wait, or IMU that started
-                                                //   late, still initializes once the window is covered)
-  double still_max_accel_std_m_s2 = 2.0;        // beyond: the platform is not still (rotor vibration ~0.5)
-  double still_max_gyro_std_rad_s = 0.1;
-  double init_roll_pitch_std_rad = 0.02;        // initial covariance (std devs)
-  double init_yaw_std_rad = 1e-4;               // yaw is unobservable and arbitrary: near zero
-  double init_pos_std_m = 1e-4;
-  double init_vel_std_m_s = 0.05;
-  double init_bg_std_rad_s = 0.005;
-  double init_ba_std_m_s2 = 0.1;
+  StaticInitOptions static_init;                // still-scene test and the initial covariance (init/static_init.h)
   InitMode init_mode = InitMode::kAuto;
   DynamicInitOptions dynamic_init;              // its focal_px, pixel_noise_px, imu_noise and
                                                 //   gravity_norm_m_s2 are overwritten from the
@@ -125,14 +102,14 @@ struct EstimatorOptions {
   ZeroVelocityOptions zupt;                     // enabled, max_displacement_px 0.5, min_tracked 20,
                                                 //   velocity_std_m_s 0.01, chi2_multiplier 1
 
-  // --- Frame queue (IMU arriving after the image) -----------------------------------------------
-  std::size_t max_pending_frames = 10;          // frames waiting for their IMU; oldest dropped beyond
-  double max_frame_imu_wait_s = 0.5;            // a frame waiting longer than this for IMU is dropped
+  // --- Frames waiting for their IMU (core/imu/imu_wait_queue.h; the image nodelet's queue too) -----
+  std::size_t max_pending_frames = 20;          // frames waiting at most (1 s at 20 Hz); the oldest leave beyond
+  double max_frame_imu_wait_s = 1.0;            // a frame waiting longer than this (newer-frame time) leaves
+                                                //   the queue: the filter drops it, the front-end tracks it
+                                                //   without the gyro (5x play on a busy machine: IMU may lag)
 
   // --- Health -----------------------------------------------------------------------------------
-  double max_speed_m_s = 30.0;
-  double max_gyro_bias_rad_s = 0.5;
-  double max_accel_bias_m_s2 = 3.0;
+  HealthLimits health_limits;                   // speed and bias limits (filter/health.h)
   int psd_check_period_frames = 10;             // full (LDLT) covariance check every N frames;
                                                 //   finiteness and diagonal are checked every frame
   HealthMonitorOptions health_monitor;          // divergence symptoms (filter/health_monitor.h): gate

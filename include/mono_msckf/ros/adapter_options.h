@@ -20,7 +20,6 @@ struct AdapterOptions {
   int imu_queue_size = 1000;           // subscriber queue [messages]: 5 s at 200 Hz, enough for 5x play
   int image_queue_size = 20;           // subscriber queue [images]
   int features_queue_size = 50;        // subscriber queue [feature frames]
-  double max_imu_wait_s = 1.0;         // a frame waits at most this much newer-image time for IMU covering it [s]
   double time_jump_reset_s = 0.5;      // a timestamp this far behind the newest one may be a jump back [s]
   double time_jump_ahead_s = 1.0;      // a timestamp this far ahead of the newest one may be a jump ahead [s]
   int time_jump_confirm = 3;           // messages after such a stamp that confirm the jump (else it is dropped)

@@ -3,9 +3,11 @@
 //
 // Threading: like MsckfNodelet, multi-threaded handles and ONE mutex (mutex_) that guards the
 // Frontend and all state; image callbacks hold it for their whole body, IMU callbacks hand their
-// sample over through the ImuIntake and take mutex_ only if it is free (see imu_intake.h). An image waits (at most
-// ros/max_imu_wait_s, at most ros/image_queue_size images) until the IMU covers its timestamp, so
-// the gyro prediction sees the same samples as in the offline runner whatever the thread timing.
+// sample over through the ImuIntake and take mutex_ only if it is free (see imu_intake.h). An image waits in the same
+// queue as the filter's frames (core/imu/imu_wait_queue.h: estimator/max_frame_imu_wait_s,
+// estimator/max_pending_frames) until the IMU covers its timestamp, so the gyro prediction sees the
+// same samples as in the offline runner whatever the thread timing; one that waited too long is
+// tracked without the IMU (logged), never dropped.
 #pragma once
 
 #include <atomic>
@@ -17,6 +19,8 @@
 #include <cv_bridge/cv_bridge.h>
 #include <image_transport/image_transport.h>
 #include <nodelet/nodelet.h>
+
+#include "mono_msckf/core/imu/imu_wait_queue.h"
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <geometry_msgs/Vector3Stamped.h>
@@ -63,7 +67,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
 
   FrameStampCheck<PendingImage> image_time_;
   std::vector<FrameStampCheck<PendingImage>::Result> released_;
-  std::deque<PendingImage> pending_;
+  std::unique_ptr<ImuWaitQueue<PendingImage>> pending_;
   std::size_t images_in_ = 0, images_dropped_ = 0, restarts_ = 0, frontend_errors_ = 0;
   std::size_t images_processed_ = 0;
 

@@ -36,7 +36,21 @@ bool positiveSemidefinite(const Eigen::MatrixXd& P) {
 }
 }  // namespace
 
-Health checkHealth(const FilterState& s, const EstimatorOptions& opt, std::string* message, bool full_psd_check) {
+const OptionList<HealthLimits>& healthLimitsOptionList() {
+  using O = HealthLimits;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("max_speed_m_s", &O::max_speed_m_s, checks::positive<double>(), "m/s", "speed beyond this: diverged")
+        .add("max_gyro_bias_rad_s", &O::max_gyro_bias_rad_s, checks::positive<double>(), "rad/s",
+             "gyro bias beyond this: diverged")
+        .add("max_accel_bias_m_s2", &O::max_accel_bias_m_s2, checks::positive<double>(), "m/s^2",
+             "accelerometer bias beyond this: diverged");
+    return l;
+  }();
+  return list;
+}
+
+Health checkHealth(const FilterState& s, const HealthLimits& opt, std::string* message, bool full_psd_check) {
   std::ostringstream os;
   bool finite = s.imu.allFinite() && s.extrinsics.q_b_c.allFinite() && s.extrinsics.p_c_in_b.allFinite();
   for (const Clone& c : s.clones) finite = finite && c.q_w_b.allFinite() && c.p_b_in_w.allFinite();

@@ -6,6 +6,27 @@
 
 namespace mono_msckf {
 
+const OptionList<TriangulationOptions>& triangulationOptionList() {
+  using O = TriangulationOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("min_parallax_rad", &O::min_parallax_rad, checks::atLeast(0.0), "rad",
+          "largest ray angle between two observations must exceed this")
+        .add("min_depth_m", &O::min_depth_m, checks::positive<double>(), "m",
+             "point depth in every observing camera at least")
+        .add("max_depth_m", &O::max_depth_m, checks::positive<double>(), "m", "... and at most")
+        .add("max_reprojection_px", &O::max_reprojection_px, checks::positive<double>(), "px",
+             "rms reprojection error after refinement at most")
+        .add("triangulation_max_iterations", &O::max_iterations, checks::atLeast(1), "count",
+             "Gauss-Newton iterations")
+        .rule("max_depth_m > min_depth_m", [](const O& o) {
+          return o.max_depth_m > o.min_depth_m ? std::string() : "max_depth_m must be > min_depth_m";
+        });
+    return l;
+  }();
+  return list;
+}
+
 const char* toString(TriangulationResult r) {
   switch (r) {
     case TriangulationResult::kOk: return "ok";
@@ -150,7 +171,7 @@ TriangulationResult triangulate(const std::vector<CameraPose>& cams,
     const double z = (rel[i].R * p_a + rel[i].t).z();
     if (!(z > opt.min_depth_m)) return TriangulationResult::kNegativeDepth;
   }
-  if (out->rms_reprojection > opt.max_reprojection_rms) return TriangulationResult::kLargeReprojectionError;
+  if (out->rms_reprojection > opt.maxReprojectionNormalized()) return TriangulationResult::kLargeReprojectionError;
   return TriangulationResult::kOk;
 }
 

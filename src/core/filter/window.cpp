@@ -4,6 +4,31 @@
 
 namespace mono_msckf {
 
+const char* toString(PruningPolicy p) {
+  switch (p) {
+    case PruningPolicy::kOldest: return "oldest";
+    case PruningPolicy::kKeyframe: return "keyframe";
+  }
+  return "unknown";
+}
+
+const OptionList<WindowOptions>& windowOptionList() {
+  using O = WindowOptions;
+  static const OptionList<O> list = [] {
+    OptionList<O> l;
+    l.add("max_clones", &O::max_clones, checks::atLeast(3), "count", "window size: camera clones kept")
+        .addEnum<PruningPolicy>("pruning", &O::pruning,
+                                {{"oldest", PruningPolicy::kOldest}, {"keyframe", PruningPolicy::kKeyframe}},
+                                "which clone leaves a full window (measured in test_filter_window)")
+        .add("keyframe_min_translation_m", &O::keyframe_min_translation_m, checks::positive<double>(), "m",
+             "keyframe pruning: a clone closer than this ...")
+        .add("keyframe_min_rotation_rad", &O::keyframe_min_rotation_rad, checks::positive<double>(), "rad",
+             "... and turned less than this is redundant");
+    return l;
+  }();
+  return list;
+}
+
 void FeatureMap::addFrame(std::uint64_t clone_id, const FeatureFrame& frame) {
   for (auto& kv : tracks_) kv.second.seen_in_newest = false;
   for (const FeatureObservation& o : frame.features) {
@@ -82,7 +107,7 @@ const FeatureTrack* FeatureMap::find(std::uint64_t id) const {
   return it == tracks_.end() ? nullptr : &it->second;
 }
 
-int selectCloneToRemove(const FilterState& s, const EstimatorOptions& opt) {
+int selectCloneToRemove(const FilterState& s, const WindowOptions& opt) {
   const int n = static_cast<int>(s.clones.size());
   if (n <= opt.max_clones) return -1;
   if (opt.pruning == PruningPolicy::kKeyframe && n >= 3) {

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/filter/state.h"
 
 namespace mono_msckf {
@@ -24,12 +25,17 @@ enum class TriangulationResult {
 const char* toString(TriangulationResult r);
 
 struct TriangulationOptions {
-  double min_parallax_rad = 0.01;
-  double min_depth_m = 0.2;
+  double min_parallax_rad = 0.01;   // largest ray angle between two observations
+  double min_depth_m = 0.2;         // in every observing camera
   double max_depth_m = 60.0;
-  double max_reprojection_rms = 3.0 / 460.0;  // normalized-coordinate units
+  double max_reprojection_px = 3.0; // rms reprojection error after refinement
   int max_iterations = 10;
+  double focal_px = 460.0;          // converts max_reprojection_px to normalized units; the estimator
+                                    //   fills it from the calibration (not a key)
+  double maxReprojectionNormalized() const { return max_reprojection_px / focal_px; }
 };
+// Keys (under estimator/) and checks of every field but focal_px (config/option_list.h).
+const OptionList<TriangulationOptions>& triangulationOptionList();
 
 struct TriangulationOutput {
   Vec3 p_in_w = Vec3::Zero();

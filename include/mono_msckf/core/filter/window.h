@@ -26,11 +26,24 @@
 
 #include <Eigen/Core>
 
-#include "mono_msckf/core/estimator_options.h"
+#include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/filter/state.h"
 #include "mono_msckf/core/types/feature_frame.h"
 
 namespace mono_msckf {
+
+// Which clone leaves the window when it is full (the measurement behind the default is above).
+enum class PruningPolicy { kOldest, kKeyframe };
+const char* toString(PruningPolicy p);
+
+struct WindowOptions {
+  int max_clones = 20;                       // window size N (clones)
+  PruningPolicy pruning = PruningPolicy::kKeyframe;
+  double keyframe_min_translation_m = 0.05;  // kKeyframe: a clone closer than this and
+  double keyframe_min_rotation_rad = 0.035;  //   turned less than this is redundant
+};
+// Keys (under estimator/) and checks (config/option_list.h).
+const OptionList<WindowOptions>& windowOptionList();
 
 struct FeatureTrack {
   std::uint64_t id = 0;
@@ -73,6 +86,6 @@ class FeatureMap {
 };
 
 // Index of the clone to remove when the window holds more than max_clones, or -1.
-int selectCloneToRemove(const FilterState& s, const EstimatorOptions& opt);
+int selectCloneToRemove(const FilterState& s, const WindowOptions& opt);
 
 }  // namespace mono_msckf

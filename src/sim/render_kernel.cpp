@@ -1,6 +1,6 @@
-// Per-pixel ray-casting kernel of the simulator's renderer (mono_msckf_tools/render.py holds the
-// numpy reference of the same algorithm). Built at first use with g++ into <repo>/build/sim and
-// called through ctypes. Plain C ABI, no dependencies.
+// Per-pixel ray-casting kernel of the simulator's renderer: its only implementation. Built by the
+// package build (libmono_msckf_render_kernel.so) and called by mono_msckf_tools/render.py through
+// ctypes. Plain C ABI, no dependencies.
 //
 // Per pixel: world ray = R_wc * (x_u, y_u, 1) (undistorted, so the image carries the lens
 // distortion); the camera is inside the room, so the room hit is the slab exit; boxes are tested
