@@ -1,8 +1,10 @@
 """scripts/evaluate: accuracy of an estimated trajectory against ground truth.
 
 ATE after alignment (se3 = Umeyama without scale, the seed paper's protocol; posyaw = position +
-yaw, the 4-DoF VIO gauge; sim3 = with scale), RPE over 7..35 m sub-trajectories (KITTI/rpg
-style; independent of the alignment except for sim3's scale), path length, drift.
+yaw, the 4-DoF VIO gauge; sim3 = with scale; evo's Umeyama), RPE over 7..35 m sub-trajectories
+(evo's RPE, all pairs within 1 % of each length, KITTI/rpg style; independent of the alignment
+except for sim3's scale), path length, drift. Reading stays here (trajio.py): its messages name the
+file and the line of a bad row.
 The last printed line is ATE_RMSE_M=<value>.
 """
 import argparse
@@ -13,7 +15,7 @@ import sys
 import numpy as np
 
 from .errors import InputError
-from .rotations import quat_conj, quat_mul, quat_to_rot, rot_to_quat, rot_angle_deg
+from .rotations import quat_mul, rot_to_quat, rot_angle_deg
 from .trajio import associate, read_trajectory
 
 RPE_LENGTHS_M = (7.0, 14.0, 21.0, 28.0, 35.0)
@@ -50,30 +52,30 @@ def _stats(x):
 
 
 def rpe(p_gt, q_gt, p_est, q_est, lengths=RPE_LENGTHS_M):
-    """Relative errors over sub-trajectories of each length (by ground-truth distance)."""
-    dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_gt, axis=0), axis=1))])
-    R_gt, R_est = quat_to_rot(q_gt), quat_to_rot(q_est)
+    """evo's relative pose error over sub-trajectories of each length: every pose pair whose
+    ground-truth path between them is the length within 1 % (evo's all-pairs mode)."""
+    from evo.core import metrics
+    from evo.core.metrics import PoseRelation, Unit
+    from evo.core.trajectory import PosePath3D
+    ref = PosePath3D(positions_xyz=p_gt, orientations_quat_wxyz=q_gt)
+    est = PosePath3D(positions_xyz=p_est, orientations_quat_wxyz=q_est)
+    path_m = float(np.sum(np.linalg.norm(np.diff(p_gt, axis=0), axis=1)))
     out = {}
-    step = max(1, len(p_gt) // 2000)  # start indices: enough for stable statistics
     for d in lengths:
-        if d > dist[-1]:
+        if d > path_m:
             continue
-        i = np.arange(0, len(p_gt), step)
-        j = np.searchsorted(dist, dist[i] + d)
-        ok = j < len(p_gt)
-        i, j = i[ok], j[ok]
-        if len(i) == 0:
+        errors = {}
+        for relation in (PoseRelation.translation_part, PoseRelation.rotation_angle_deg):
+            m = metrics.RPE(relation, delta=d, delta_unit=Unit.meters, rel_delta_tol=0.01, all_pairs=True,
+                            pairs_from_reference=True)
+            try:
+                m.process_data((ref, est))
+            except metrics.MetricsException:  # no pair of that length
+                break
+            errors[relation] = m.error
+        if len(errors) < 2:
             continue
-        # relative motions in the frame of pose i
-        dg = np.einsum("nji,nj->ni", R_gt[i], p_gt[j] - p_gt[i])
-        de = np.einsum("nji,nj->ni", R_est[i], p_est[j] - p_est[i])
-        Rg = np.einsum("nji,njk->nik", R_gt[i], R_gt[j])
-        Re = np.einsum("nji,njk->nik", R_est[i], R_est[j])
-        # error transform E = rel_gt^-1 rel_est
-        et = np.einsum("nji,nj->ni", Rg, de - dg)
-        Er = np.einsum("nji,njk->nik", Rg, Re)
-        ang = np.degrees(np.arccos(np.clip((np.trace(Er, axis1=1, axis2=2) - 1) / 2, -1, 1)))
-        te = np.linalg.norm(et, axis=1)
+        te, ang = errors[PoseRelation.translation_part], errors[PoseRelation.rotation_angle_deg]
         out[f"{d:g}"] = {"trans_m": _stats(te), "trans_pct": float(np.mean(te) / d * 100),
                          "rot_deg": _stats(ang), "rot_deg_per_m": float(np.mean(ang) / d)}
     return out

@@ -697,8 +697,8 @@ bool Estimator::Impl::keepIntrinsicsPlausible(std::string* warning) {
 
 void Estimator::Impl::drainPending(std::string* warning) {
   auto covered = [this](const FeatureFrame& f) { return !imu.empty() && imu.back().t_s >= imuTime(f); };
-  pending.release(covered, [this, warning](FeatureFrame&& f, bool is_covered) {
-    if (!is_covered) {
+  pending.release(covered, [this, warning](FeatureFrame&& f, ImuWaitRelease why) {
+    if (why != ImuWaitRelease::kCovered) {
       setWarning(warning, "a frame waited too long for its IMU and was dropped");
       return;
     }

@@ -161,13 +161,22 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
 }
 
 void ImageProcessorNodelet::processReadyLocked() {
-  // The IMU that arrived while an image was processed counts for the next one: drained per image.
+  // The IMU is drained whether or not an image waits (the inbox must never wait for an image), and
+  // again per image: what arrived while one was processed counts for the next (a restart inside
+  // clears the queue: the stamp is read first).
+  drainImuLocked();
   auto covered = [this](const PendingImage& p) {
+    const double t_s = p.t_s;
     drainImuLocked();
-    return imu_.check().hasStamp() && imu_.check().lastStamp() >= p.t_s;
+    return imu_.check().hasStamp() && imu_.check().lastStamp() >= t_s;
   };
-  pending_->release(covered, [this](PendingImage&& p, bool is_covered) {
-    if (!is_covered)
+  pending_->release(covered, [this](PendingImage&& p, ImuWaitRelease why) {
+    if (why == ImuWaitRelease::kOverflow) {
+      ++images_dropped_;
+      NODELET_WARN_THROTTLE(1.0, "image at %.6f dropped: no IMU up to its time and the wait queue is full", p.t_s);
+      return;
+    }
+    if (why == ImuWaitRelease::kWaitedTooLong)
       NODELET_WARN_THROTTLE(1.0, "image at %.6f processed without IMU up to its time (IMU late or missing)", p.t_s);
     processLocked(p);
   });

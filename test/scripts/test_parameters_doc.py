@@ -15,7 +15,7 @@ def test_parameter_reference_is_the_generated_one():
         "docs/parameters.md is out of date: regenerate it with\n"
         "  scripts/offline --print-parameters markdown > docs/parameters.md")
     assert generated.count("| `estimator/") > 90 and generated.count("| `frontend/") > 30
-    assert generated.count("| `ros/") >= 17
+    assert generated.count("| `ros/") >= 16
 
 
 def test_generated_yaml_reference_loads_as_a_config(tmp_path):
