@@ -130,7 +130,8 @@ TEST(Calibration, ErrorsNameTheProblem) {
 
   const std::string short_data = base + "T_BS:\n  cols: 4\n  rows: 4\n  data: [1, 0, 0, 0, 0, 1, 0, 0]\n";
   EXPECT_FALSE(loadEurocCameraYaml(writeTemp("short.yaml", short_data), &c, &err));
-  EXPECT_NE(err.find("data"), std::string::npos) << err;
+  EXPECT_NE(err.find("'T_BS' must have 16 numbers, has 8"), std::string::npos) << err;
+  EXPECT_NE(err.find("short.yaml"), std::string::npos) << err;
 
   std::string omni = base + "T_BS:\n  cols: 4\n  rows: 4\n  data: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n";
   omni.replace(omni.find("pinhole"), 7, "omni");

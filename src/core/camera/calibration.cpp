@@ -4,6 +4,7 @@
 #include <iomanip>
 
 #include "mono_msckf/core/camera/yaml_document.h"
+#include "mono_msckf/core/config/yaml_param_source.h"
 
 namespace mono_msckf {
 
@@ -14,59 +15,40 @@ bool fail(std::string* error, const std::string& msg) {
   return false;
 }
 
-bool readVector(const YamlNode& map, const std::string& key, std::size_t n, std::vector<double>* out,
-                const std::string& where, std::string* error) {
-  const YamlNode* node = map.find(key);
-  if (!node) return fail(error, where + ": missing key '" + key + "'");
-  if (!node->asFlatDoubles(out)) return fail(error, where + ": '" + key + "' is not a list of numbers");
-  if (n > 0 && out->size() != n)
-    return fail(error, where + ": '" + key + "' has " + std::to_string(out->size()) + " numbers, expected " +
-                           std::to_string(n));
-  return true;
-}
-
-bool readString(const YamlNode& map, const std::string& key, std::string* out, const std::string& where,
-                std::string* error) {
-  const YamlNode* node = map.find(key);
-  if (!node || !node->isScalar()) return fail(error, where + ": missing key '" + key + "'");
-  *out = node->scalar();
-  return true;
-}
-
 std::string knownDistortionModels() {
   std::string names;
   for (const auto& n : distortionModelNames()) names += (names.empty() ? "" : ", ") + n.first;
   return names;
 }
 
-// Fields common to both camera formats.
-bool readCameraBody(const YamlNode& cam, const std::string& where, const std::string& distortion_key,
-                    CameraCalibration* c, std::string* error) {
-  std::string model;
-  if (!readString(cam, "camera_model", &model, where, error)) return false;
-  if (model != "pinhole") return fail(error, where + ": camera_model '" + model + "' not supported (pinhole only)");
-  c->camera_model = model;
-  std::vector<double> v;
-  if (!readVector(cam, "intrinsics", 4, &v, where, error)) return false;
-  c->intrinsics = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
-  std::string dist_name;
-  if (!readString(cam, "distortion_model", &dist_name, where, error)) return false;
-  if (!parseDistortionModel(dist_name, &c->distortion_model))
-    return fail(error, where + ": distortion_model '" + dist_name + "' not supported (" + knownDistortionModels() + ")");
-  c->distortion.setZero();
-  if (c->distortion_model != DistortionModel::kNone || cam.find(distortion_key)) {
-    if (!readVector(cam, distortion_key, 0, &v, where, error)) return false;
-    if (c->distortion_model == DistortionModel::kNone && !v.empty())
-      return fail(error, where + ": distortion_model none with coefficients");
-    if (c->distortion_model != DistortionModel::kNone && v.size() != 4)
-      return fail(error, where + ": '" + distortion_key + "' needs 4 coefficients, has " + std::to_string(v.size()));
-    for (std::size_t i = 0; i < v.size(); ++i) c->distortion[static_cast<int>(i)] = v[i];
+void readExtrinsics(ParamReader* r, const std::string& prefix, const CameraLayout& layout, CameraCalibration* c) {
+  auto key = [&prefix](const std::string& k) { return prefix.empty() ? k : prefix + "/" + k; };
+  std::vector<std::string> given;
+  for (const auto& k : layout.extrinsic_keys)
+    if (r->has(key(k))) given.push_back(k);
+  const bool both_allowed = layout.extrinsic_keys.size() > 1;
+  if (given.size() > 1) {
+    r->fail(key("T_cam_imu"), "given together with " + key("T_BS") +
+                                  ": give exactly one (T_BS: camera->body, EuRoC; T_cam_imu: body->camera, Kalibr)");
+    return;
   }
-  if (!readVector(cam, "resolution", 2, &v, where, error)) return false;
-  c->width_px = static_cast<int>(v[0]);
-  c->height_px = static_cast<int>(v[1]);
-  if (c->width_px != v[0] || c->height_px != v[1]) return fail(error, where + ": resolution must be integers");
-  return true;
+  if (given.empty()) {
+    const std::string& first = layout.extrinsic_keys.front();
+    r->fail(key(first), both_allowed ? "is missing (or give " + key("T_cam_imu") + ", Kalibr's body->camera transform)"
+                                     : "is missing (the camera-IMU transform)");
+    return;
+  }
+  const std::string k = key(given.front());
+  std::vector<double> v;
+  if (!r->requiredList(k, 16, &v)) return;
+  Mat3 R;
+  Vec3 t;
+  std::string error;
+  if (!transformFromRowMajor(v, &R, &t, &error)) {
+    r->fail(k, error);
+    return;
+  }
+  c->extrinsics = given.front() == "T_BS" ? extrinsicsFromTBS(R, t) : extrinsicsFromTCamImu(R, t);
 }
 
 }  // namespace
@@ -139,58 +121,90 @@ void CameraCalibration::print(std::ostream& os) const {
      << "  p_c_in_b m: " << extrinsics.p_c_in_b.transpose() << "\n";
 }
 
-bool loadEurocCameraYaml(const std::string& path, CameraCalibration* out, std::string* error) {
-  YamlNode root;
-  if (!loadYamlFile(path, &root, error)) return false;
-  const std::string where = path;
-  if (!root.isMap()) return fail(error, where + ": not a mapping");
-  CameraCalibration c;
-  if (!readCameraBody(root, where, "distortion_coefficients", &c, error)) return false;
-  const YamlNode* tbs = root.find("T_BS");
-  if (!tbs || !tbs->isMap()) return fail(error, where + ": missing key 'T_BS' (camera -> body transform)");
-  int rows = 0, cols = 0;
-  const YamlNode* nr = tbs->find("rows");
-  const YamlNode* nc = tbs->find("cols");
-  if (!nr || !nc || !nr->asInt(&rows) || !nc->asInt(&cols) || rows != 4 || cols != 4)
-    return fail(error, where + ": T_BS must have rows: 4 and cols: 4");
-  std::vector<double> data;
-  if (!readVector(*tbs, "data", 16, &data, where + " T_BS", error)) return false;
-  Mat3 R_b_c;
-  Vec3 p_c_in_b;
-  std::string terr;
-  if (!transformFromRowMajor(data, &R_b_c, &p_c_in_b, &terr)) return fail(error, where + ": T_BS: " + terr);
-  c.extrinsics = extrinsicsFromTBS(R_b_c, p_c_in_b);
-  c.rate_hz = 0.0;
-  if (const YamlNode* rate = root.find("rate_hz")) {
-    if (!rate->asDouble(&c.rate_hz)) return fail(error, where + ": rate_hz is not a number");
+CameraLayout eurocCameraLayout() { return CameraLayout(); }
+
+CameraLayout kalibrCameraLayout() {
+  CameraLayout l;
+  l.distortion_key = "distortion_coeffs";
+  l.extrinsic_keys = {"T_cam_imu"};
+  return l;
+}
+
+CameraLayout configCameraLayout() {
+  CameraLayout l;
+  l.extrinsic_keys = {"T_BS", "T_cam_imu"};
+  l.camera_model_required = false;
+  l.rate_required = true;
+  return l;
+}
+
+void readCameraCalibration(ParamReader* r, const std::string& prefix, const CameraLayout& layout,
+                           CameraCalibration* out) {
+  auto key = [&prefix](const std::string& k) { return prefix.empty() ? k : prefix + "/" + k; };
+  CameraCalibration c = *out;
+  if (layout.camera_model_required ? r->required(key("camera_model"), &c.camera_model)
+                                   : r->optional(key("camera_model"), &c.camera_model)) {
+    if (c.camera_model != "pinhole")
+      r->fail(key("camera_model"), "'" + c.camera_model + "' is not supported (pinhole projection only)");
   }
+  std::string model;
+  if (r->required(key("distortion_model"), &model) && !parseDistortionModel(model, &c.distortion_model))
+    r->fail(key("distortion_model"), "must be one of " + knownDistortionModels() + ", got '" + model + "'");
+  std::vector<double> v;
+  if (r->requiredList(key("intrinsics"), 4, &v)) c.intrinsics = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
+  // Distortion: 4 coefficients; with the model none, none at all (or 4 zeros).
+  const std::string dk = key(layout.distortion_key);
+  c.distortion.setZero();
+  if (c.distortion_model != DistortionModel::kNone) {
+    if (r->requiredList(dk, 4, &v)) c.distortion = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
+  } else if (r->has(dk) && r->required(dk, &v)) {
+    for (double d : v)
+      if (d != 0.0) {
+        r->fail(dk, "must be empty (or zeros) with distortion_model none");
+        break;
+      }
+  }
+  if (r->requiredList(key("resolution"), 2, &v)) {
+    if (v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]) || v[0] < 1 || v[1] < 1) {
+      r->fail(key("resolution"), "must be two positive integers [width, height]");
+    } else {
+      c.width_px = static_cast<int>(v[0]);
+      c.height_px = static_cast<int>(v[1]);
+    }
+  }
+  if (layout.rate_required || r->has(key("rate_hz")))
+    r->required(key("rate_hz"), &c.rate_hz);
+  else
+    c.rate_hz = 0.0;
+  readExtrinsics(r, prefix, layout, &c);
+  *out = c;
+}
+
+namespace {
+// A calibration file through the one reader: false with every problem (file and key named).
+bool loadCamera(const std::string& path, const std::string& prefix, const CameraLayout& layout,
+                CameraCalibration* out, std::string* error) {
+  YamlParamSource src;
+  if (!YamlParamSource::fromFile(path, &src, error)) return false;
+  if (!prefix.empty() && !src.has(prefix)) return fail(error, path + ": no camera '" + prefix + "'");
+  ParamReader r(src);
+  CameraCalibration c;
+  readCameraCalibration(&r, prefix, layout, &c);
+  if (!r.ok()) return fail(error, r.errorText());
   const std::string v = c.validate();
-  if (!v.empty()) return fail(error, where + ": " + v);
+  if (!v.empty()) return fail(error, path + (prefix.empty() ? "" : " " + prefix) + ": " + v);
   *out = c;
   return true;
+}
+}  // namespace
+
+bool loadEurocCameraYaml(const std::string& path, CameraCalibration* out, std::string* error) {
+  return loadCamera(path, "", eurocCameraLayout(), out, error);
 }
 
 bool loadKalibrCamchain(const std::string& path, const std::string& camera_name, CameraCalibration* out,
                         std::string* error) {
-  YamlNode root;
-  if (!loadYamlFile(path, &root, error)) return false;
-  const YamlNode* cam = root.find(camera_name);
-  if (!cam || !cam->isMap()) return fail(error, path + ": no camera '" + camera_name + "'");
-  const std::string where = path + " " + camera_name;
-  CameraCalibration c;
-  if (!readCameraBody(*cam, where, "distortion_coeffs", &c, error)) return false;
-  std::vector<double> data;
-  if (!readVector(*cam, "T_cam_imu", 16, &data, where, error)) return false;
-  Mat3 R_c_b;
-  Vec3 p_b_in_c;
-  std::string terr;
-  if (!transformFromRowMajor(data, &R_c_b, &p_b_in_c, &terr)) return fail(error, where + ": T_cam_imu: " + terr);
-  c.extrinsics = extrinsicsFromTCamImu(R_c_b, p_b_in_c);
-  c.rate_hz = 0.0;
-  const std::string v = c.validate();
-  if (!v.empty()) return fail(error, where + ": " + v);
-  *out = c;
-  return true;
+  return loadCamera(path, camera_name, kalibrCameraLayout(), out, error);
 }
 
 bool loadImuNoiseYaml(const std::string& path, ImuNoise* noise, double* rate_hz, std::string* error) {

@@ -28,22 +28,6 @@ std::string joinPath(const std::string& dir, const std::string& file) {
   return dir + "/" + file;
 }
 
-// An enum given by name; unknown names are errors that list the valid ones.
-template <typename E>
-void readEnum(ParamReader* r, const std::string& key, const std::vector<std::pair<std::string, E>>& names, E* out) {
-  std::string s;
-  if (!r->required(key, &s)) return;
-  std::string valid;
-  for (const auto& n : names) {
-    if (n.first == s) {
-      *out = n.second;
-      return;
-    }
-    valid += (valid.empty() ? "" : ", ") + n.first;
-  }
-  r->fail(key, "must be one of " + valid + ", got '" + s + "'");
-}
-
 void readCamera(ParamReader* r, const std::string& base_dir, PipelineConfig* cfg) {
   std::string camchain;
   r->optional("camera/kalibr_camchain", &camchain);
@@ -70,42 +54,8 @@ void readCamera(ParamReader* r, const std::string& base_dir, PipelineConfig* cfg
     return;
   }
   CameraCalibration c = cfg->camera;
-  r->optional("camera/camera_model", &c.camera_model);
-  readEnum<DistortionModel>(r, "camera/distortion_model", distortionModelNames(), &c.distortion_model);
-  std::vector<double> v;
-  if (r->requiredList("camera/intrinsics", 4, &v)) c.intrinsics = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
-  if (r->requiredList("camera/distortion_coefficients", 4, &v))
-    c.distortion = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
-  if (r->requiredList("camera/resolution", 2, &v)) {
-    if (v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]) || v[0] < 1 || v[1] < 1) {
-      r->fail("camera/resolution", "must be two positive integers [width, height]");
-    } else {
-      c.width_px = static_cast<int>(v[0]);
-      c.height_px = static_cast<int>(v[1]);
-    }
-  }
-  r->required("camera/rate_hz", &c.rate_hz);
+  readCameraCalibration(r, "camera", configCameraLayout(), &c);
   r->optional("camera/timeshift_cam_imu_s", &cfg->timeshift_cam_imu_s);
-  // Exactly one extrinsic key, so that the direction of the transform is never guessed.
-  const bool has_tbs = r->has("camera/T_BS"), has_tci = r->has("camera/T_cam_imu");
-  if (has_tbs == has_tci) {
-    r->fail(has_tbs ? "camera/T_cam_imu" : "camera/T_BS",
-            has_tbs ? "given together with camera/T_BS: give exactly one (T_BS: camera->body, EuRoC; "
-                      "T_cam_imu: body->camera, Kalibr)"
-                    : "is missing (or give camera/T_cam_imu, Kalibr's body->camera transform)");
-  } else {
-    const std::string key = has_tbs ? "camera/T_BS" : "camera/T_cam_imu";
-    if (r->requiredList(key, 16, &v)) {
-      Mat3 R;
-      Vec3 t;
-      std::string error;
-      if (!transformFromRowMajor(v, &R, &t, &error)) {
-        r->fail(key, error);
-      } else {
-        c.extrinsics = has_tbs ? extrinsicsFromTBS(R, t) : extrinsicsFromTCamImu(R, t);
-      }
-    }
-  }
   cfg->camera = c;
   cfg->camera_source = r->source().describe();
 }

@@ -4,6 +4,8 @@
 //  * Kalibr camchain:   T_cam_imu = IMU -> camera, i.e. p_in_c = T_cam_imu * p_in_imu
 //    (the body frame is the IMU frame).
 // Both end in Extrinsics {q_b_c, p_c_in_b} (core/types/extrinsics.h). calibration_writer.h writes both.
+// One reader (readCameraCalibration) serves both files and the config's camera/ block (YAML file or
+// ROS parameters): the same keys, checks and messages wherever a calibration comes from.
 #pragma once
 
 #include <ostream>
@@ -14,6 +16,7 @@
 #include <Eigen/Core>
 
 #include "mono_msckf/core/camera/camera_model.h"
+#include "mono_msckf/core/config/param_source.h"
 #include "mono_msckf/core/imu/imu_types.h"
 #include "mono_msckf/core/types/extrinsics.h"
 
@@ -49,6 +52,24 @@ bool parseDistortionModel(const std::string& name, DistortionModel* model);
 // as it is, Kalibr's T_cam_imu (body -> camera) inverted.
 Extrinsics extrinsicsFromTBS(const Mat3& R_b_c, const Vec3& p_c_in_b);
 Extrinsics extrinsicsFromTCamImu(const Mat3& R_c_b, const Vec3& p_b_in_c);
+
+// What differs between the layouts a camera calibration comes in.
+struct CameraLayout {
+  std::string distortion_key = "distortion_coefficients";  // Kalibr: distortion_coeffs
+  // The accepted extrinsic keys, T_BS (camera -> body) and/or T_cam_imu (body -> camera); exactly
+  // one must be given, so that the direction is never guessed.
+  std::vector<std::string> extrinsic_keys = {"T_BS"};
+  bool camera_model_required = true;  // the config's camera_model is optional (pinhole)
+  bool rate_required = false;         // EuRoC files may omit it (0 then), Kalibr's have none
+};
+CameraLayout eurocCameraLayout();    // sensor.yaml
+CameraLayout kalibrCameraLayout();   // a camchain's camN block
+CameraLayout configCameraLayout();   // the config's camera/ block: T_BS or T_cam_imu, rate required
+
+// Reads one camera's calibration from the keys under `prefix` ("" for a whole sensor.yaml, "cam0",
+// "camera"); every problem goes into the reader, naming its key. *out keeps what was not read.
+void readCameraCalibration(ParamReader* r, const std::string& prefix, const CameraLayout& layout,
+                           CameraCalibration* out);
 
 // EuRoC ASL camera sensor.yaml (cam0/sensor.yaml): T_BS {rows, cols, data}, rate_hz, resolution,
 // camera_model, intrinsics, distortion_model (radial-tangential | equidistant), distortion_coefficients.
