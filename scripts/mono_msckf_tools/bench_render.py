@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from .camera import CameraModel
+from .render import kernel_path
 from .simulate import build_world, camera_pose
 from .textures import shared_data_dir
 from .trajectory import make_trajectory
@@ -37,7 +38,7 @@ def main(argv=None):
         wall.append(time.perf_counter() - w0)
         cpu.append(time.process_time() - c0)
     wall, cpu = np.array(wall) * 1e3, np.array(cpu) * 1e3
-    print(f"scene {scene.describe()}, renderer c++ ({r.lib._name}), "
+    print(f"scene {scene.describe()}, renderer c++ ({kernel_path()}), "
           f"{a.frames} frames over the flight, load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} cores")
     print(f"render wall time per frame: median {np.median(wall):.1f} ms, p95 "

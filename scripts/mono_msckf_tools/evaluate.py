@@ -64,18 +64,16 @@ def rpe(p_gt, q_gt, p_est, q_est, lengths=RPE_LENGTHS_M):
     for d in lengths:
         if d > path_m:
             continue
-        errors = {}
-        for relation in (PoseRelation.translation_part, PoseRelation.rotation_angle_deg):
-            m = metrics.RPE(relation, delta=d, delta_unit=Unit.meters, rel_delta_tol=0.01, all_pairs=True,
-                            pairs_from_reference=True)
-            try:
-                m.process_data((ref, est))
-            except metrics.MetricsException:  # no pair of that length
-                break
-            errors[relation] = m.error
-        if len(errors) < 2:
+        # One pair search (evo's is O(n^2)) for both errors: the angle is read from the same E.
+        m = metrics.RPE(PoseRelation.translation_part, delta=d, delta_unit=Unit.meters, rel_delta_tol=0.01,
+                        all_pairs=True, pairs_from_reference=True)
+        try:
+            m.process_data((ref, est))
+        except metrics.MetricsException:  # no pair of that length
             continue
-        te, ang = errors[PoseRelation.translation_part], errors[PoseRelation.rotation_angle_deg]
+        te = m.error
+        cos = (np.trace(np.asarray(m.E)[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0
+        ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
         out[f"{d:g}"] = {"trans_m": _stats(te), "trans_pct": float(np.mean(te) / d * 100),
                          "rot_deg": _stats(ang), "rot_deg_per_m": float(np.mean(ang) / d)}
     return out

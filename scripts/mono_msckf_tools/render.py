@@ -101,8 +101,6 @@ class Renderer:
             return None
         return rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
 
-# ---------------------------------------------------------------------------------------------
-
     def _kernel_inputs(self):
         sc, at = self.scene, self.atlas
         self._c = dict(

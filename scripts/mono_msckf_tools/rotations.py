@@ -54,18 +54,24 @@ def rot_to_quat(r):
 def quat_exp(phi):
     """Quaternion of the rotation vector phi (..., 3)."""
     phi = np.asarray(phi, float)
+    if phi.size == 0:
+        return np.zeros(phi.shape[:-1] + (4,))
     return _wxyz(Rotation.from_rotvec(phi.reshape(-1, 3)).as_quat(), phi.shape[:-1])
 
 
 def quat_log(q):
     """Rotation vector of unit quaternions (shortest rotation)."""
     q = np.asarray(q, float)
+    if q.size == 0:
+        return np.zeros(q.shape[:-1] + (3,))
     return _rotations(q).as_rotvec().reshape(q.shape[:-1] + (3,))
 
 
 def rot_angle_deg(q_a, q_b):
     """Angle in degrees of the rotation between q_a and q_b."""
     q_a, q_b = np.broadcast_arrays(np.asarray(q_a, float), np.asarray(q_b, float))
+    if q_a.size == 0:
+        return np.zeros(q_a.shape[:-1])
     return np.degrees((_rotations(q_a).inv() * _rotations(q_b)).magnitude()).reshape(q_a.shape[:-1])
 
 

@@ -699,7 +699,9 @@ void Estimator::Impl::drainPending(std::string* warning) {
   auto covered = [this](const FeatureFrame& f) { return !imu.empty() && imu.back().t_s >= imuTime(f); };
   pending.release(covered, [this, warning](FeatureFrame&& f, ImuWaitRelease why) {
     if (why != ImuWaitRelease::kCovered) {
-      setWarning(warning, "a frame waited too long for its IMU and was dropped");
+      setWarning(warning, why == ImuWaitRelease::kOverflow
+                              ? "a frame was dropped: the queue of frames waiting for their IMU is full"
+                              : "a frame waited too long for its IMU and was dropped");
       return;
     }
     EstimatorOutput o;

@@ -109,6 +109,11 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
     l.rule("max_track_length > min_track_length", [](const O& o) {
        return o.max_track_length > o.min_track_length ? std::string() : "max_track_length must be > min_track_length";
      })
+        .rule("dynamic_gravity_norm_tolerance_m_s2 < gravity_m_s2", [](const O& o) {
+          return o.dynamic_init.gravity_norm_tolerance_m_s2 < o.propagator.gravity_in_w.norm()
+                     ? std::string()
+                     : "dynamic_gravity_norm_tolerance_m_s2 must be < gravity_m_s2";
+        })
         .rule("max_track_length <= max_clones (else tracks lose observations to pruning)", [](const O& o) {
           return o.max_track_length <= o.window.max_clones
                      ? std::string()

@@ -28,8 +28,7 @@ void ImageProcessorNodelet::onInit() {
     return;
   }
   frontend_ = makeFrontend(config_);
-  pending_.reset(new ImuWaitQueue<PendingImage>(config_.estimator.max_pending_frames,
-                                                config_.estimator.max_frame_imu_wait_s));
+  pending_ = ImuWaitQueue<PendingImage>(config_.estimator.max_pending_frames, config_.estimator.max_frame_imu_wait_s);
   image_time_.setTimeOptions(ros_.timeGuard());
   imu_.configure(static_cast<std::size_t>(ros_.imu_inbox_capacity), ros_.timeGuard(), config_.imu_rate_hz);
 
@@ -52,7 +51,7 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
   // A new Frontend: its IMU buffer holds samples from the old timeline and would refuse the new ones.
   // The stream checks follow the stamps themselves and are kept (see MsckfNodelet::resetLocked).
   frontend_ = makeFrontend(config_);
-  pending_->clear();
+  pending_.clear();
   ++restarts_;
 }
 
@@ -155,22 +154,22 @@ void ImageProcessorNodelet::imageLocked(const sensor_msgs::ImageConstPtr& msg) {
                        r.missing, r.t_s, r.gap_s, image_time_.missing());
         break;
     }
-    pending_->push(r.item, r.item.t_s);
+    pending_.push(r.item, r.item.t_s);
   }
   processReadyLocked();
 }
 
 void ImageProcessorNodelet::processReadyLocked() {
   // The IMU is drained whether or not an image waits (the inbox must never wait for an image), and
-  // again per image: what arrived while one was processed counts for the next (a restart inside
-  // clears the queue: the stamp is read first).
-  drainImuLocked();
+  // per image: what arrived while one was processed counts for the next (a restart inside clears the
+  // queue: the stamp is read first).
+  if (pending_.empty()) drainImuLocked();
   auto covered = [this](const PendingImage& p) {
     const double t_s = p.t_s;
     drainImuLocked();
     return imu_.check().hasStamp() && imu_.check().lastStamp() >= t_s;
   };
-  pending_->release(covered, [this](PendingImage&& p, ImuWaitRelease why) {
+  pending_.release(covered, [this](PendingImage&& p, ImuWaitRelease why) {
     if (why == ImuWaitRelease::kOverflow) {
       ++images_dropped_;
       NODELET_WARN_THROTTLE(1.0, "image at %.6f dropped: no IMU up to its time and the wait queue is full", p.t_s);

@@ -125,7 +125,7 @@ TEST(EstimatorInput, PendingFrameQueueKeepsTheNewestUpToItsCap) {
     w.clear();
     ASSERT_TRUE(est.addFeatures(d.frames[f], &out, &w)) << w;
     EXPECT_FALSE(out.frame_processed) << f;
-    drop_warnings += w.find("waited too long for its IMU and was dropped") != std::string::npos;
+    drop_warnings += w.find("the queue of frames waiting for their IMU is full") != std::string::npos;
   }
   EXPECT_EQ(drop_warnings, static_cast<int>(n_early - o.max_pending_frames));
   EstimatorOutput none;

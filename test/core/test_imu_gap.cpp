@@ -61,7 +61,9 @@ TEST(ImuGap, BridgedStepCovarianceCoversTheUnmeasuredMotion) {
     EXPECT_NEAR(e_with, e_without, 1e-12);  // the nominal state is the same: only the covariance differs
     EXPECT_LT(z_with, 3.0) << "gap " << gap;
     // The inconsistency the gap noise is there for (a 0.1 s stretch of this motion is nearly linear).
-    if (gap >= 0.3) EXPECT_GT(z_without, 10.0) << "gap " << gap;
+    if (gap >= 0.3) {
+      EXPECT_GT(z_without, 10.0) << "gap " << gap;
+    }
   }
 }
 

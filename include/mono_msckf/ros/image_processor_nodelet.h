@@ -7,7 +7,7 @@
 // queue as the filter's frames (core/imu/imu_wait_queue.h: estimator/max_frame_imu_wait_s,
 // estimator/max_pending_frames) until the IMU covers its timestamp, so the gyro prediction sees the
 // same samples as in the offline runner whatever the thread timing; one that waited too long is
-// tracked without the IMU (logged), never dropped.
+// tracked without the IMU (logged); beyond max_pending_frames the oldest is dropped (counted).
 #pragma once
 
 #include <atomic>
@@ -67,7 +67,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
 
   FrameStampCheck<PendingImage> image_time_;
   std::vector<FrameStampCheck<PendingImage>::Result> released_;
-  std::unique_ptr<ImuWaitQueue<PendingImage>> pending_;
+  ImuWaitQueue<PendingImage> pending_{1, 1.0};  // sized from the config in onInit()
   std::size_t images_in_ = 0, images_dropped_ = 0, restarts_ = 0, frontend_errors_ = 0;
   std::size_t images_processed_ = 0;
 

@@ -11,8 +11,19 @@ bool OverrideParamSource::set(const std::string& assignment, std::string* error)
     *error = "'" + assignment + "' is not of the form section/key=value";
     return false;
   }
+  const std::string section = key.substr(0, key.find('/'));
+  const bool listed = section == "frontend" || section == "estimator" || section == "ros";
+  // Outside the listed sections no list reports an unknown key: a typo would be ignored.
+  if (!listed && !base_.has(key)) {
+    *error = "--set " + key + ": no such key in " + base_.describe() + " (options are under frontend/, estimator/, ros/)";
+    return false;
+  }
   YamlParamSource doc;
   if (!YamlParamSource::fromText("v: " + assignment.substr(eq + 1), "--set " + key, &doc, error)) return false;
+  if (!doc.has("v")) {
+    *error = "--set " + key + ": no value given";
+    return false;
+  }
   overrides_[key] = doc;
   return true;
 }

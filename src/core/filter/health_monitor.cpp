@@ -10,7 +10,7 @@ const OptionList<HealthMonitorOptions>& healthMonitorOptionList() {
   using O = HealthMonitorOptions;
   static const OptionList<O> list = [] {
     OptionList<O> l;
-    l.add("enabled", &O::enabled, checks::any<bool>(), "",
+    l.add("monitor_enabled", &O::enabled, checks::any<bool>(), "",
           "run the three divergence-symptom checks: a failing one makes the output degraded, failing ones for "
           "diverged_after_s make it diverged (reset)")
         .add("window_s", &O::window_s, checks::positive<double>(), "s", "sliding window of the gate and NIS statistics")

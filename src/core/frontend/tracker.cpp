@@ -22,8 +22,14 @@ const OptionList<KltOptions>& kltOptionList() {
         .add("min_eig_threshold", &O::min_eig_threshold, checks::positive<double>(), "",
              "rejects textureless windows (OpenCV minEigThreshold)")
         .add("forward_backward", &O::forward_backward, checks::any<bool>(), "", "track back and compare")
-        .add("fb_threshold_px", &O::fb_threshold_px, checks::positive<double>(), "px", "max forward-backward error")
-        .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped");
+        .add("fb_threshold_px", &O::fb_threshold_px, checks::any<double>(), "px",
+             "max forward-backward error (> 0 when forward_backward is on)")
+        .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped")
+        .rule("fb_threshold_px > 0 when forward_backward is on", [](const O& o) {
+          return !o.forward_backward || (std::isfinite(o.fb_threshold_px) && o.fb_threshold_px > 0.0)
+                     ? std::string()
+                     : "fb_threshold_px must be > 0 when forward_backward is on";
+        });
     return l;
   }();
   return list;

@@ -77,14 +77,14 @@ const OptionList<DynamicInitOptions>& dynamicInitOptionList() {
         .add("keep_window", &O::keep_window, checks::any<bool>(), "",
              "the initializer's keyframes become the first clones, their tracks go on")
         .rule("min_window_s <= window_s", [](const O& o) {
-          return o.min_window_s <= o.window_duration_s ? std::string() : "min_window_s must be <= window_s";
+          return o.min_window_s <= o.window_duration_s ? std::string() : "min_window_s must be <= its window_s";
         })
         .rule("max_window_s >= window_s", [](const O& o) {
-          return o.max_window_s >= o.window_duration_s ? std::string() : "max_window_s must be >= window_s";
+          return o.max_window_s >= o.window_duration_s ? std::string() : "max_window_s must be >= its window_s";
         })
         .rule("min_keyframe_dt_s <= window_s / 3", [](const O& o) {
           return o.min_keyframe_dt_s * 3 <= o.window_duration_s ? std::string()
-                                                                : "min_keyframe_dt_s must be <= window_s / 3";
+                                                                : "min_keyframe_dt_s must be <= its window_s / 3";
         })
         .rule("(max_keyframes - 1) x min_keyframe_dt_s >= max_window_s (the keyframe cap must not cut the longest window short)", [](const O& o) {
           // The keyframe cap must not cut the longest window short (a silent cap hid a longer setting).

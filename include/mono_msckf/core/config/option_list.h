@@ -282,11 +282,6 @@ class OptionList {
     for (const auto& e : entries_) k.push_back(e.key);
     return k;
   }
-  bool hasKey(const std::string& key) const {
-    for (const auto& e : entries_)
-      if (e.key == key) return true;
-    return false;
-  }
   const std::vector<Entry>& entries() const { return entries_; }
   const std::vector<Rule>& rules() const { return rules_; }
 
