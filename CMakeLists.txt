@@ -28,17 +28,23 @@ endif()
 # plain CMake (no catkin, no ROS): the fast loop for algorithm work.
 option(MONO_MSCKF_CORE_ONLY "Build only the ROS-free core, tests and benchmarks" OFF)
 option(MONO_MSCKF_TSAN "Build with ThreadSanitizer" OFF)
+# The TSan build (scripts/test.sh --sanitize thread) leaves them out: the core's gtests are
+# single-threaded, TSan has nothing to watch there; the rostests drive the threads.
+option(MONO_MSCKF_BUILD_TESTS "Build the gtests and benchmarks" ON)
 option(MONO_MSCKF_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(MONO_MSCKF_TSAN AND MONO_MSCKF_ASAN)
   message(FATAL_ERROR "MONO_MSCKF_TSAN and MONO_MSCKF_ASAN cannot be combined")
 endif()
+# Sanitizer builds compile at -O1 with line tables only (-g1), after the build type's -O3 so they win:
+# ASan + UBSan at -O3 -g took 6.8x a normal compile of the filter's update.cpp, at -O1 -g1 2.3x, and
+# line tables are all a sanitizer report needs for file:line stacks.
 if(MONO_MSCKF_TSAN)
-  add_compile_options(-fsanitize=thread -g)
+  add_compile_options(-fsanitize=thread -O1 -g1)
   add_link_options(-fsanitize=thread)
 endif()
 if(MONO_MSCKF_ASAN)
   # UBSan findings abort when UBSAN_OPTIONS has halt_on_error=1 (scripts/test.sh --sanitize address sets it).
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -O1 -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -108,8 +114,9 @@ endif()
 # Tests (gtest) and benchmarks on the core. test/support holds shared test
 # utilities (analytic trajectories, the feature-level simulator).
 enable_testing()
-find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+if(MONO_MSCKF_BUILD_TESTS)
+find_package(GTest REQUIRED)
 file(GLOB_RECURSE TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/support/*.cpp)
 list(FILTER TEST_SUPPORT_SOURCES EXCLUDE REGEX "/gtest_main\\.cpp$")
 add_library(mono_msckf_test_support STATIC ${TEST_SUPPORT_SOURCES} ${PROJECT_SOURCE_DIR}/test/support/empty.cpp)
@@ -142,6 +149,7 @@ foreach(bench_src ${BENCHES})
   target_link_libraries(${bench_name} mono_msckf_test_support)
   set_target_properties(${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()
+endif()  # MONO_MSCKF_BUILD_TESTS
 
 # ---------------------------------------------------------------------------
 # ROS adapters (nodelets, offline runner): see src/ros/CMakeLists.txt.

@@ -29,7 +29,7 @@ APT_PACKAGES=(
   rviz libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
   libtf2-geometry-msgs-dev python3-roslaunch python3-tf2-ros
   python3-rospy python3-diagnostic-msgs python3-nodelet python3-std-srvs python3-rosgraph-msgs
-  libyaml-cpp-dev libboost-math-dev
+  libyaml-cpp-dev libboost-math-dev libdeflate-dev
   xvfb imagemagick python3-venv python3-pip python3-yaml
 )
 
@@ -41,7 +41,7 @@ if grep -q 'VERSION_CODENAME=focal' /etc/os-release 2>/dev/null; then
     ros-noetic-image-transport ros-noetic-rosbag ros-noetic-diagnostic-updater ros-noetic-rostest
     ros-noetic-std-srvs ros-noetic-nav-msgs ros-noetic-tf2-geometry-msgs ros-noetic-rviz
     ros-noetic-diagnostic-msgs ros-noetic-rospy ros-noetic-tf2-ros
-    libyaml-cpp-dev libboost-dev libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev
+    libyaml-cpp-dev libboost-dev libsuitesparse-dev libeigen3-dev libopencv-dev libgtest-dev libdeflate-dev
     xvfb imagemagick python3-venv python3-pip python3-yaml
   )
 fi

@@ -99,7 +99,9 @@ no_tests_flag=()
 ctest_version=$(ctest --version | head -1 | grep -oE '[0-9]+\.[0-9]+' | head -1)
 if printf '3.17\n%s\n' "$ctest_version" | sort -V -C; then no_tests_flag=(--no-tests=error); fi
 ( cd "$MONO_MSCKF_WS/build/mono_msckf" 2>/dev/null || cd "$MONO_MSCKF_WS/build"
-  ctest --output-on-failure "${no_tests_flag[@]}" --timeout "$([ -n "$sanitize" ] && echo 2700 || echo 900)" ) 2>&1 | tee "$ctest_log"
+  # Sanitizer runs take 10-20x the normal time (ASan + UBSan at -O1), so their tests run in parallel.
+  ctest --output-on-failure "${no_tests_flag[@]}" ${sanitize:+-j"$(nproc)"} \
+    --timeout "$([ -n "$sanitize" ] && echo 2700 || echo 900)" ) 2>&1 | tee "$ctest_log"
 ctest_rc=${PIPESTATUS[0]}
 grep -q 'No tests were found' "$ctest_log" && ctest_rc=1
 [ "$ctest_rc" = 0 ] || status=1

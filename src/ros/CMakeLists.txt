@@ -24,11 +24,26 @@ endif()
 if(MONO_MSCKF_HAVE_PIPELINE)
   list(APPEND MONO_MSCKF_ROS_COMMON_SOURCES
     ${PROJECT_SOURCE_DIR}/src/ros/sequence_reader.cpp
+    ${PROJECT_SOURCE_DIR}/src/ros/png_gray.cpp
     ${PROJECT_SOURCE_DIR}/src/ros/trajectory_writer.cpp)
 endif()
 
 add_library(mono_msckf_ros_common STATIC ${MONO_MSCKF_ROS_COMMON_SOURCES})
 target_link_libraries(mono_msckf_ros_common mono_msckf_core ${catkin_LIBRARIES})
+
+# libdeflate (optional; scripts/setup.sh installs libdeflate-dev): the offline runner's fast PNG
+# decoding of ASL folders (ros/png_gray.h). Without it those PNGs go through cv::imread.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h)
+find_library(LIBDEFLATE_LIBRARY deflate)
+if(LIBDEFLATE_INCLUDE_DIR AND LIBDEFLATE_LIBRARY)
+  message(STATUS "mono_msckf: libdeflate found (${LIBDEFLATE_LIBRARY}): fast PNG decoding of ASL folders")
+  # Public: test_png_gray writes its PNGs with libdeflate too.
+  target_include_directories(mono_msckf_ros_common SYSTEM PUBLIC ${LIBDEFLATE_INCLUDE_DIR})
+  target_compile_definitions(mono_msckf_ros_common PUBLIC MONO_MSCKF_HAVE_LIBDEFLATE)
+  target_link_libraries(mono_msckf_ros_common ${LIBDEFLATE_LIBRARY})
+else()
+  message(STATUS "mono_msckf: libdeflate not found: ASL folders' PNGs are decoded by cv::imread (slower)")
+endif()
 add_dependencies(mono_msckf_ros_common ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 
 if(MONO_MSCKF_HAVE_PIPELINE)
@@ -58,6 +73,9 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch ${PROJECT_SOURCE_DIR}/config ${PR
 # ROS-free unit tests of the adapters' helpers and of the offline chain (run by ctest with the core
 # tests): every test/ros/test_*.cpp.
 file(GLOB ADAPTER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/ros/test_*.cpp)
+if(NOT MONO_MSCKF_BUILD_TESTS)
+  set(ADAPTER_TESTS "")
+endif()
 foreach(test_src ${ADAPTER_TESTS})
   get_filename_component(test_name ${test_src} NAME_WE)
   add_executable(${test_name} ${test_src})

@@ -1,4 +1,5 @@
 #include "mono_msckf/ros/sequence_reader.h"
+#include "mono_msckf/ros/png_gray.h"
 
 #include <sys/stat.h>
 
@@ -98,7 +99,7 @@ class AslReader : public SequenceReader {
     const Frame& f = frames_[next_++];
     *t_s = nsToSec(f.first);
     const std::string path = root_ + "/mav0/cam0/data/" + f.second;
-    *gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (!png_.decodeFile(path, gray)) *gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
     if (gray->empty()) *warning = "cannot read image " + path;
     return true;
   }
@@ -113,6 +114,7 @@ class AslReader : public SequenceReader {
   std::string root_;
   std::vector<ImuSample> imu_;
   std::vector<Frame> frames_;
+  PngGrayDecoder png_;  // the common case; anything else goes through cv::imread
   std::size_t next_ = 0;
 };
 

@@ -12,6 +12,9 @@ import rospy
 import rostest
 from rosgraph_msgs.msg import Log
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rostest_support import SLOWDOWN  # noqa: E402
+
 
 def log(msg):
     sys.stdout.write(str(msg) + "\n")
@@ -26,7 +29,7 @@ class BadConfigTest(unittest.TestCase):
         rospy.init_node("bad_config_test", anonymous=True)
         self.lines = []
         rospy.Subscriber("/rosout", Log, self.on_log, queue_size=1000)
-        deadline = time.time() + 40
+        deadline = time.time() + 40 * SLOWDOWN
         out = ""
         while time.time() < deadline:
             out = "\n".join(self.lines)

@@ -21,6 +21,7 @@ from std_srvs.srv import Trigger
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from ros_messages import H, W, image_msg, imu_msg, textured_image  # noqa: E402
+from rostest_support import SLOWDOWN  # noqa: E402
 
 NS = "/mono_msckf"
 
@@ -46,7 +47,7 @@ class BadInputTest(unittest.TestCase):
         cls.img_pub = rospy.Publisher("/cam0/image_raw", Image, queue_size=100)
         cls.imu_pub = rospy.Publisher("/imu0", Imu, queue_size=1000)
         cls.image = textured_image()
-        deadline = time.time() + 30
+        deadline = time.time() + 30 * SLOWDOWN
         while time.time() < deadline:
             if cls.img_pub.get_num_connections() > 0 and cls.imu_pub.get_num_connections() >= 2:
                 break
@@ -89,7 +90,7 @@ class BadInputTest(unittest.TestCase):
             if k % 10 == 0:
                 m = bad_image(k // 10, t) if bad_image else None
                 self.img_pub.publish(m if m is not None else self.img(t))
-            delay = start + (k + 1) * 0.005 - time.time()
+            delay = start + (k + 1) * 0.005 * SLOWDOWN - time.time()
             if delay > 0:
                 time.sleep(delay)
         return t0 + n * 0.005
@@ -118,7 +119,7 @@ class BadInputTest(unittest.TestCase):
         t = self.stream(t + 0.01, 1.0)
         # Lone wild stamps in a good stream: IMU 1000 s ahead and 2 s back, an image 1000 s ahead, an
         # image whose stamp + timeshift (-2 ms, bad_input.test) is negative: dropped, no reset.
-        time.sleep(1.2)
+        time.sleep(1.2 * SLOWDOWN)
         with self.lock:
             resets_before = int(self.diag.get("resets", "0"))
         self.imu_pub.publish(self.imu(t + 1000.0))
@@ -127,7 +128,7 @@ class BadInputTest(unittest.TestCase):
         self.img_pub.publish(self.img(t + 1000.0))
         self.img_pub.publish(self.img(0.001))
         t = self.stream(t, 1.0)
-        time.sleep(1.2)
+        time.sleep(1.2 * SLOWDOWN)
         with self.lock:
             resets_wild = int(self.diag.get("resets", "0")) - resets_before
             wild = int(self.diag.get("imu wild stamps dropped", "0"))
@@ -138,7 +139,7 @@ class BadInputTest(unittest.TestCase):
         t = self.stream(t - 10.0, 2.0)
         with self.lock:
             f1 = self.features
-        time.sleep(1.5)  # diagnostics and rosout catch up
+        time.sleep(1.5 * SLOWDOWN)  # diagnostics and rosout catch up
         with self.lock:
             diag = dict(self.diag)
             n_logs = len(self.logs)
@@ -160,12 +161,12 @@ class BadInputTest(unittest.TestCase):
         self.assertGreaterEqual(int(diag.get("resets", "0")), 1, "the time jump back did not reset the filter")
 
         # Both nodelets are still loaded, and the reset service answers.
-        rospy.wait_for_service(NS + "/mono_msckf_manager/list", timeout=5.0)
+        rospy.wait_for_service(NS + "/mono_msckf_manager/list", timeout=5.0 * SLOWDOWN)
         names = rospy.ServiceProxy(NS + "/mono_msckf_manager/list", NodeletList)().nodelets
         log("manager lists: %s" % names)
         self.assertIn(NS + "/image_processor", names)
         self.assertIn(NS + "/msckf", names)
-        rospy.wait_for_service(NS + "/msckf/reset", timeout=5.0)
+        rospy.wait_for_service(NS + "/msckf/reset", timeout=5.0 * SLOWDOWN)
         res = rospy.ServiceProxy(NS + "/msckf/reset", Trigger)()
         log("reset service: success=%s '%s'" % (res.success, res.message))
         self.assertTrue(res.success)
@@ -185,7 +186,7 @@ class BadInputTest(unittest.TestCase):
             self.imu_pub.publish(imu_msg(t + 0.005 * k, accel=(120.0, 0.0, 9.81)))
             if k % 10 == 0:
                 self.img_pub.publish(self.img(t + 0.005 * k))
-            time.sleep(0.005)
+            time.sleep(0.005 * SLOWDOWN)
         t = self.stream(t + 0.005 * n, 2.5)
         with self.lock:
             errors = list(self.errors)

@@ -22,6 +22,7 @@ from sensor_msgs.msg import Image, Imu
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from ros_messages import H, W, image_msg, imu_msg, textured_image  # noqa: E402
+from rostest_support import SLOWDOWN  # noqa: E402
 
 NS = "/mono_msckf"
 MUTATED_TARGET = 10000
@@ -108,7 +109,7 @@ class FuzzTest(unittest.TestCase):
         cls.img_pub = rospy.Publisher("/cam0/image_raw", Image, queue_size=200)
         cls.imu_pub = rospy.Publisher("/imu0", Imu, queue_size=2000)
         cls.still = textured_image()
-        deadline = time.time() + 30
+        deadline = time.time() + 30 * SLOWDOWN
         while time.time() < deadline:
             if cls.img_pub.get_num_connections() > 0 and cls.imu_pub.get_num_connections() >= 2:
                 break
@@ -142,7 +143,7 @@ class FuzzTest(unittest.TestCase):
                 self.img_pub.publish(image_msg(t, self.still))
             if mutate:
                 mutated += mutate(t)
-            delay = start + (k + 1) * 0.005 - time.time()
+            delay = start + (k + 1) * 0.005 * SLOWDOWN - time.time()
             if delay > 0:
                 time.sleep(delay)
         return t0 + n * 0.005, mutated
@@ -163,7 +164,7 @@ class FuzzTest(unittest.TestCase):
                     counts["image"] += 1
                 n += 1
             if mut.rnd.random() < 0.002:  # a gap: good data missing for 0.1-0.5 s
-                time.sleep(mut.rnd.uniform(0.1, 0.5))
+                time.sleep(mut.rnd.uniform(0.1, 0.5) * SLOWDOWN)
             return n
 
         t = rospy.Time.now().to_sec()
@@ -174,7 +175,7 @@ class FuzzTest(unittest.TestCase):
         log("fuzz: %d mutated messages (%d IMU, %d images) in %.0f s among good data; odometry so far %d"
             % (mutated, counts["imu"], counts["image"], FUZZ_SECONDS, odom_fuzz))
         t, _ = self.stream(t, 5.0)
-        time.sleep(1.5)
+        time.sleep(1.5 * SLOWDOWN)
         with self.lock:
             odom_after = self.odom - odom_fuzz
             bad = self.odom_bad
@@ -183,7 +184,7 @@ class FuzzTest(unittest.TestCase):
         log("after the fuzz: %d odometry messages, %d non-finite in all; diagnostics level %s: %s"
             % (odom_after, bad, level, diag))
         self.assertGreaterEqual(mutated, MUTATED_TARGET)
-        rospy.wait_for_service(NS + "/mono_msckf_manager/list", timeout=5.0)
+        rospy.wait_for_service(NS + "/mono_msckf_manager/list", timeout=5.0 * SLOWDOWN)
         names = rospy.ServiceProxy(NS + "/mono_msckf_manager/list", NodeletList)().nodelets
         self.assertIn(NS + "/image_processor", names)
         self.assertIn(NS + "/msckf", names)

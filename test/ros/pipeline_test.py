@@ -69,7 +69,7 @@ class PipelineTest(unittest.TestCase):
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         cls.tmp = tempfile.mkdtemp(prefix="mono_msckf_rostest_")
         # The nodelets are up when their outputs are advertised.
-        deadline = time.time() + 30
+        deadline = time.time() + 30 * rs.SLOWDOWN
         while time.time() < deadline:
             topics = [t for t, _ in rospy.get_published_topics()]
             if NS + "/odom" in topics and NS + "/features" in topics:
@@ -100,20 +100,22 @@ class PipelineTest(unittest.TestCase):
         # --queue: rosbag play drops messages beyond its own outgoing queue (default 100) when a
         # subscriber falls behind; 5 s of IMU at 200 Hz
         # --delay: subscribers connect before the first message (else the start of the bag is lost).
-        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "--delay=2", "-r", str(rate), "-s", str(start_s), self.bag]
+        play_rate = rate / rs.SLOWDOWN
+        cmd = ["rosbag", "play", "--clock", "-q", "--queue=1000", "--delay=2", "-r", str(play_rate), "-s", str(start_s),
+               self.bag]
         t0 = time.time()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         if pause_at_s is not None:
-            time.sleep(pause_at_s)
+            time.sleep(pause_at_s * rs.SLOWDOWN)
             p.send_signal(signal.SIGSTOP)  # paused: /clock and all topics stop
             time.sleep(pause_s)
             p.send_signal(signal.SIGCONT)
-        self.assertEqual(p.wait(timeout=180), 0, "rosbag play failed")
+        self.assertEqual(p.wait(timeout=180 * rs.SLOWDOWN), 0, "rosbag play failed")
         # The pipeline may still work through a backlog (5x on a busy machine): wait until the
         # filter's IMU counter (diagnostics, 1 Hz) stops moving, and has reached imu_target when one
         # is given (a frame processed for seconds holds the counter still with samples queued).
         last, stable_since = None, time.time()
-        deadline = time.time() + 40.0
+        deadline = time.time() + 40.0 * rs.SLOWDOWN
         while time.time() < deadline:
             time.sleep(0.5)
             with self.lock:
@@ -122,7 +124,7 @@ class PipelineTest(unittest.TestCase):
                 last, stable_since = now, time.time()
             elif time.time() - stable_since > 2.5 and (imu_target is None or int(now or 0) >= imu_target):
                 break
-        log("played %s at %.0fx in %.1f s wall" % (os.path.basename(self.bag), rate, time.time() - t0))
+        log("played %s at %.3gx in %.1f s wall" % (os.path.basename(self.bag), play_rate, time.time() - t0))
         return self.odom.take()
 
     def run_offline(self):
@@ -163,7 +165,7 @@ class PipelineTest(unittest.TestCase):
     def check_calibration_written(self):
         # msckf/write_calibration writes the estimated calibration as a Kalibr camchain and an ASL
         # sensor.yaml; the camchain must load and hold extrinsics near the configured EuRoC cam0.
-        rospy.wait_for_service(NS + "/msckf/write_calibration", timeout=5.0)
+        rospy.wait_for_service(NS + "/msckf/write_calibration", timeout=5.0 * rs.SLOWDOWN)
         res = rospy.ServiceProxy(NS + "/msckf/write_calibration", Trigger)()
         log("write_calibration: %s" % res.message)
         self.assertTrue(res.success, res.message)

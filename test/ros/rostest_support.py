@@ -8,6 +8,13 @@ import threading
 ROOT = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 BUILD = os.environ.get("MONO_MSCKF_BUILD", os.path.join(ROOT, "build"))
 
+# A sanitizer build runs the nodelets 10-20x slower (scripts/test.sh --sanitize sets this factor):
+# the rostests then play their bags this many times slower and wait this many times longer, so the
+# nodelets keep up as on a normal build and every functional check stays as strict.
+SLOWDOWN = float(os.environ.get("MONO_MSCKF_TEST_SLOWDOWN") or "1")
+if not (SLOWDOWN >= 1.0):
+    raise ValueError("MONO_MSCKF_TEST_SLOWDOWN must be a number >= 1, got %r" % os.environ.get("MONO_MSCKF_TEST_SLOWDOWN"))
+
 # The rostest sequence: 20 s of EuRoC V2_01_easy's motion (after 3 s standing still), rendered by
 # scripts/simulate with a fixed seed, cached under build/ (regenerated when missing).
 SIM_DURATION_S = 20.0
