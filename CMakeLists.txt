@@ -96,6 +96,24 @@ target_include_directories(mono_msckf_core SYSTEM PUBLIC
   ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS} ${SPQR_INCLUDE_DIR} ${Boost_INCLUDE_DIRS} ${YAML_CPP_INCLUDE_DIR})
 target_link_libraries(mono_msckf_core PUBLIC ${OpenCV_LIBS} ${SUITESPARSE_LIBRARIES} ${YAML_CPP_LIBRARIES})
 
+# The EKF correction kernels again, built with AVX2 + FMA (filter/update.h: chosen at run time on
+# CPUs that have them; about half the back-end's time on the renders). Its own shared library with
+# hidden symbols: its Eigen code never mixes with the core's SSE2 instantiations, and a CPU without
+# AVX2 loads it but never calls into it.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag("-mavx2 -mfma" MONO_MSCKF_CXX_HAS_AVX2)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND MONO_MSCKF_CXX_HAS_AVX2 AND NOT MONO_MSCKF_NATIVE)
+  add_library(mono_msckf_kernels_avx2 SHARED ${PROJECT_SOURCE_DIR}/src/core/filter/correction_kernel.cpp)
+  target_include_directories(mono_msckf_kernels_avx2 PRIVATE ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(mono_msckf_kernels_avx2 SYSTEM PRIVATE ${EIGEN3_INCLUDE_DIR})
+  target_compile_definitions(mono_msckf_kernels_avx2 PRIVATE
+    MONO_MSCKF_KERNEL_NS=kernels_avx2 MONO_MSCKF_KERNEL_EXPORT EIGEN_MAX_ALIGN_BYTES=16)
+  target_compile_options(mono_msckf_kernels_avx2 PRIVATE -mavx2 -mfma -fvisibility=hidden -fvisibility-inlines-hidden)
+  target_link_libraries(mono_msckf_core PRIVATE mono_msckf_kernels_avx2)
+  target_compile_definitions(mono_msckf_core PRIVATE MONO_MSCKF_HAVE_AVX2_KERNELS)
+  set(MONO_MSCKF_KERNEL_LIBRARIES mono_msckf_kernels_avx2)
+endif()
+
 # ---------------------------------------------------------------------------
 # The simulator's renderer (scripts/mono_msckf_tools/render.py calls it through ctypes): its one
 # implementation, built here rather than by a compiler at run time. Test-data tooling, not part of

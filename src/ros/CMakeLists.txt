@@ -61,7 +61,7 @@ if(MONO_MSCKF_HAVE_PIPELINE)
   set_target_properties(offline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MONO_MSCKF_BIN_DIR})
   target_compile_definitions(offline PRIVATE MONO_MSCKF_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/euroc.yaml")
 
-  install(TARGETS mono_msckf_nodelets offline
+  install(TARGETS mono_msckf_nodelets offline mono_msckf_core ${MONO_MSCKF_KERNEL_LIBRARIES}
     LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
     RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()

@@ -244,6 +244,41 @@ TEST_P(UpdateWithAndWithoutIntrinsics, CompressedFeaturesWithLandmarkRowsEqualTh
 
 INSTANTIATE_TEST_SUITE_P(Update, UpdateWithAndWithoutIntrinsics, ::testing::Bool());
 
+TEST(Update, Avx2KernelsAgreeWithTheGenericOnes) {
+  // The same updates (block-sparse and QR-compressed paths, with intrinsics) through both builds of
+  // the correction kernels: equal to rounding, and both equal to the dense reference.
+  if (!selectCorrectionKernels(CorrectionKernels::kAvx2)) {
+    selectCorrectionKernels(CorrectionKernels::kAuto);
+    GTEST_SKIP() << "no AVX2 + FMA kernels here (CPU or build): only the generic ones run";
+  }
+  int cases = 0;
+  for (const int n_features : {5, 40}) {
+    std::mt19937 rng(11 + n_features);
+    const Problem pr = randomProblem(rng, 12, n_features, true);
+    FilterState s_avx = pr.s, s_gen = pr.s;
+    UpdateStats st_avx, st_gen;
+    ASSERT_TRUE(selectCorrectionKernels(CorrectionKernels::kAvx2));
+    EXPECT_STREQ(correctionKernelsInUse(), "avx2+fma");
+    ASSERT_TRUE(productionUpdate(pr, &s_avx, &st_avx));
+    ASSERT_TRUE(selectCorrectionKernels(CorrectionKernels::kGeneric));
+    EXPECT_STREQ(correctionKernelsInUse(), "generic (sse2)");
+    ASSERT_TRUE(productionUpdate(pr, &s_gen, &st_gen));
+    EXPECT_EQ(st_avx.rows_after_qr, st_gen.rows_after_qr);
+    const double eP = (s_avx.P - s_gen.P).norm() / s_gen.P.norm();
+    const double ep = (s_avx.clones[5].p_b_in_w - s_gen.clones[5].p_b_in_w).norm() /
+                      (s_gen.clones[5].p_b_in_w - pr.s.clones[5].p_b_in_w).norm();
+    std::printf("[update] %d features, %d rows after QR: AVX2 vs generic kernels P %.2e, clone correction %.2e\n",
+                static_cast<int>(pr.features.size()), st_gen.rows_after_qr, eP, ep);
+    EXPECT_LT(eP, 1e-12);
+    EXPECT_LT(ep, 1e-10);
+    EXPECT_GT(eP + ep, 0.0) << "bit-identical: were the AVX2 kernels really called?";
+    EXPECT_EQ(s_avx.P, s_avx.P.transpose());
+    ++cases;
+  }
+  EXPECT_EQ(cases, 2);
+  selectCorrectionKernels(CorrectionKernels::kAuto);
+}
+
 TEST(Update, NullspaceRemovesFeatureDependence) {
   // The projected residual must not change (to first order) when the feature estimate moves:
   // it is the component of the residual orthogonal to the column space of H_f.

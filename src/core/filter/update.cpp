@@ -1,12 +1,16 @@
 #include "mono_msckf/core/filter/update.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include <Eigen/Dense>
 #include <Eigen/SPQRSupport>
 #include <Eigen/SparseCore>
 
+#include "correction_kernel.h"
 #include "mono_msckf/core/filter/measurement.h"
 
 namespace mono_msckf {
@@ -123,97 +127,6 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
 
 namespace {
 
-// Given PHt = P H' and S = H P H' + sigma2 I (lower triangle used, overwritten), applies the EKF
-// update. With X = L^-1 (P H')' (S = L L'):  K S K' = X' X and dx = K r = X' (L^-1 r). One
-// triangular solve and a symmetric rank-k update instead of forming K: about half the flops of the
-// textbook form.
-bool correctWithGain(const Eigen::MatrixXd& PHt, Eigen::MatrixXd* S, const Eigen::VectorXd& r, Eigen::MatrixXd* P,
-                     Eigen::VectorXd* dx) {
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(*S);  // in place: S = L L'
-  if (llt.info() != Eigen::Success) return false;
-  Eigen::MatrixXd X = PHt.transpose();
-  llt.matrixL().solveInPlace(X);
-  Eigen::VectorXd y = r;
-  llt.matrixL().solveInPlace(y);
-  dx->noalias() = X.transpose() * y;
-  P->selfadjointView<Eigen::Lower>().rankUpdate(X.transpose(), -1.0);
-  // Mirror the updated lower triangle: P stays exactly symmetric.
-  P->triangularView<Eigen::StrictlyUpper>() = P->transpose();
-  return true;
-}
-
-// A feature's blocks with neighbours merged ([index, index + width) runs that touch become one):
-// fewer, wider products.
-struct MergedBlock {
-  int index, width, col;  // col: first column of the run in the feature's compact H
-};
-
-void mergeBlocks(const std::vector<ColumnBlock>& blocks, std::vector<MergedBlock>* out) {
-  out->clear();
-  int col = 0;
-  for (const ColumnBlock& b : blocks) {
-    if (!out->empty() && out->back().index + out->back().width == b.index)
-      out->back().width += b.width;
-    else
-      out->push_back(MergedBlock{b.index, b.width, col});
-    col += b.width;
-  }
-}
-
-// The update without stacking H: each feature's rows are nonzero only on its blocks, so P H' and
-// H P H' are sums of block products (flops ~ nnz(H) instead of rows x state dimension); the result
-// equals the dense one.
-bool blockSparseCorrection(const std::vector<const ProjectedFeature*>& features, int rows, double sigma2,
-                           Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
-  const int n = static_cast<int>(P->rows());
-  std::vector<std::vector<MergedBlock>> merged(features.size());
-  for (std::size_t f = 0; f < features.size(); ++f) mergeBlocks(features[f]->blocks, &merged[f]);
-  Eigen::MatrixXd PHt = Eigen::MatrixXd::Zero(n, rows);
-  Eigen::VectorXd r(rows);
-  for (std::size_t f = 0, row = 0; f < features.size(); row += features[f]->r.size(), ++f) {
-    const int fr = static_cast<int>(features[f]->r.size());
-    r.segment(row, fr) = features[f]->r;
-    for (const MergedBlock& b : merged[f])
-      PHt.middleCols(row, fr).noalias() += P->middleCols(b.index, b.width) * features[f]->H.middleCols(b.col, b.width).transpose();
-  }
-  // Lower triangle of S, a block row at a time: S(f, 0..f) = H_f (P H')(blocks of f, 0..f).
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(rows, rows);
-  for (std::size_t f = 0, row = 0; f < features.size(); row += features[f]->r.size(), ++f) {
-    const int fr = static_cast<int>(features[f]->r.size());
-    const int upto = static_cast<int>(row) + fr;
-    for (const MergedBlock& b : merged[f])
-      S.block(row, 0, fr, upto).noalias() += features[f]->H.middleCols(b.col, b.width) * PHt.block(b.index, 0, b.width, upto);
-  }
-  S.diagonal().array() += sigma2;
-  return correctWithGain(PHt, &S, r, P, dx);
-}
-
-}  // namespace
-
-bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
-                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
-  const int nc = static_cast<int>(T.cols());
-  const bool triangular = upper_triangular && T.rows() == T.cols();
-  // H = [0 T 0]: P H' = P(:, c0:c0+nc) T'. The QR factor is upper triangular: use it.
-  const int rows = static_cast<int>(T.rows());
-  Eigen::MatrixXd PHt(P->rows(), rows);
-  if (triangular) {
-    PHt.noalias() = P->middleCols(c0, nc) * T.transpose().triangularView<Eigen::Lower>();
-  } else {
-    PHt.noalias() = P->middleCols(c0, nc) * T.transpose();
-  }
-  Eigen::MatrixXd S(rows, rows);
-  if (triangular) {
-    S.noalias() = T.triangularView<Eigen::Upper>() * PHt.middleRows(c0, nc);
-  } else {
-    S.noalias() = T * PHt.middleRows(c0, nc);
-  }
-  S.diagonal().array() += sigma2;
-  return correctWithGain(PHt, &S, r, P, dx);
-}
-
-namespace {
-
 // The features that touch no landmark column (MSCKF features: extrinsics, intrinsics, clones),
 // stacked over the union of their columns and QR-compressed into one system when they have more
 // rows than that union has columns. Landmark observations (2 rows over ~23 columns each) would
@@ -275,6 +188,57 @@ bool compressFeatureRows(const std::vector<ProjectedFeature>& features, const Fi
 }
 
 }  // namespace
+
+namespace {
+
+bool cpuHasAvx2Fma() {
+#if defined(MONO_MSCKF_HAVE_AVX2_KERNELS) && (defined(__x86_64__) || defined(__i386__))
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
+// The kernels in use: AVX2 when available unless MONO_MSCKF_KERNELS=generic (set before start).
+std::atomic<bool>& avx2Selected() {
+  static std::atomic<bool> selected([] {
+    const char* forced = std::getenv("MONO_MSCKF_KERNELS");
+    return cpuHasAvx2Fma() && !(forced && std::strcmp(forced, "generic") == 0);
+  }());
+  return selected;
+}
+
+bool blockSparseCorrection(const std::vector<const ProjectedFeature*>& features, int rows, double sigma2,
+                           Eigen::MatrixXd* P, Eigen::VectorXd* dx) {
+  dx->resize(P->rows());  // sized here: the AVX2 library must not (re)allocate what the core frees
+#ifdef MONO_MSCKF_HAVE_AVX2_KERNELS
+  if (avx2Selected().load(std::memory_order_relaxed))
+    return kernels_avx2::blockSparseCorrection(features, rows, sigma2, P, dx);
+#endif
+  return kernels_generic::blockSparseCorrection(features, rows, sigma2, P, dx);
+}
+
+}  // namespace
+
+bool selectCorrectionKernels(CorrectionKernels k) {
+  const bool avx2 = k == CorrectionKernels::kAvx2 || (k == CorrectionKernels::kAuto && cpuHasAvx2Fma());
+  if (avx2 && !cpuHasAvx2Fma()) return false;
+  avx2Selected().store(avx2);
+  return true;
+}
+
+const char* correctionKernelsInUse() { return avx2Selected().load() ? "avx2+fma" : "generic (sse2)"; }
+
+bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
+                      Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular) {
+  dx->resize(P->rows());
+#ifdef MONO_MSCKF_HAVE_AVX2_KERNELS
+  if (avx2Selected().load(std::memory_order_relaxed))
+    return kernels_avx2::kalmanCorrection(T, r, c0, sigma2, P, dx, upper_triangular);
+#endif
+  return kernels_generic::kalmanCorrection(T, r, c0, sigma2, P, dx, upper_triangular);
+}
 
 bool ekfUpdate(const std::vector<ProjectedFeature>& features, const UpdateOptions& opt, FilterState* s,
                UpdateStats* stats) {

@@ -98,4 +98,14 @@ void compressSparse(const Eigen::MatrixXd& H, const Eigen::VectorXd& r, Eigen::M
 bool kalmanCorrection(const Eigen::MatrixXd& T, const Eigen::VectorXd& r, int c0, double sigma2,
                       Eigen::MatrixXd* P, Eigen::VectorXd* dx, bool upper_triangular = false);
 
+// The correction (P H', H P H', Cholesky, triangular solve, rank-m covariance update: most of the
+// back-end's time) runs in one of two builds of the same code: AVX2 + FMA, chosen on CPUs that have
+// them when libmono_msckf_kernels_avx2 was built (x86-64, MONO_MSCKF_NATIVE off), else the generic
+// x86-64 (SSE2) one. The environment variable MONO_MSCKF_KERNELS=generic forces the generic build.
+// Results agree to rounding (FMA), not bit for bit. Process-wide; the setter is for tests and
+// benchmarks (false: the requested build cannot run here).
+enum class CorrectionKernels { kAuto, kGeneric, kAvx2 };
+bool selectCorrectionKernels(CorrectionKernels k);
+const char* correctionKernelsInUse();
+
 }  // namespace mono_msckf
