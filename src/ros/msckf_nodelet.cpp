@@ -8,6 +8,7 @@
 #include <geometry_msgs/Vector3Stamped.h>
 #include <pluginlib/class_list_macros.hpp>
 
+#include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/ros/conversions.h"
 #include "mono_msckf/ros/ros_param_source.h"
 
@@ -76,9 +77,10 @@ void MsckfNodelet::onInit() {
   features_sub_ = nh.subscribe("features", static_cast<uint32_t>(ros_.features_queue_size),
                                &MsckfNodelet::featuresCallback, this);
   running_ = true;
-  NODELET_INFO("MsckfNodelet running: imu on %s, features on %s; publishing odom, path, points, tf %s -> %s -> %s",
+  NODELET_INFO("MsckfNodelet running: imu on %s, features on %s; publishing odom, path, points, tf %s -> %s -> %s; "
+               "EKF kernels %s",
                imu_sub_.getTopic().c_str(), features_sub_.getTopic().c_str(), ros_.world_frame.c_str(),
-               ros_.imu_frame.c_str(), ros_.camera_frame.c_str());
+               ros_.imu_frame.c_str(), ros_.camera_frame.c_str(), correctionKernelsInUse());
 }
 
 void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {

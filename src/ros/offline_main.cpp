@@ -33,6 +33,7 @@
 
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/estimator.h"
+#include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/adapter_options.h"
 #include "mono_msckf/ros/imu_intake.h"
@@ -408,8 +409,9 @@ class OfflineRun {
                   last_initialized_.intrinsics_resets);
     }
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
-    std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f\n",
-                percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95));
+    std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f (EKF kernels %s)\n",
+                percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95),
+                correctionKernelsInUse());
     std::printf("data %.2f s in %.2f s wall\n", data_s, wall_s_);
     if (!read_error_.empty())
       std::fprintf(stderr, "offline: error: %s; the trajectory up to there is written\n", read_error_.c_str());
