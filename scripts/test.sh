@@ -6,7 +6,8 @@
 #   --quick             skips the rostest integration tests
 #   --sanitize address  builds with ASan + UBSan (MONO_MSCKF_ASAN) in build/.ws-asan and runs ctest and
 #                       the rostests on that build (pytest runs no C++ of the build: not repeated)
-#   --sanitize thread   builds with TSan (MONO_MSCKF_TSAN) in build/.ws-tsan, runs ctest and the rostests
+#   --sanitize thread   builds with TSan (MONO_MSCKF_TSAN) in build/.ws-tsan without the gtests and runs
+#                       the rostests (the nodelets' and the offline runner's threads) on that build
 # The normal build (build/.ws) is not touched by a sanitizer run; its logs go to build/logs-asan|tsan/.
 # Under CI=true a test that cannot find its data or prerequisites fails instead of skipping.
 set -uo pipefail
@@ -33,8 +34,8 @@ case "$sanitize" in
     ws_name=$([ "$sanitize" = address ] && echo asan || echo tsan)
     export MONO_MSCKF_WS="$build_dir/.ws-$ws_name"
     export MONO_MSCKF_LOGS="$build_dir/logs-$ws_name"
-    if [ "$sanitize" = address ]; then build_args=(-DMONO_MSCKF_ASAN=ON -DMONO_MSCKF_TSAN=OFF)
-    else build_args=(-DMONO_MSCKF_TSAN=ON -DMONO_MSCKF_ASAN=OFF); fi ;;
+    if [ "$sanitize" = address ]; then build_args=(-DMONO_MSCKF_ASAN=ON -DMONO_MSCKF_TSAN=OFF -DMONO_MSCKF_BUILD_TESTS=ON)
+    else build_args=(-DMONO_MSCKF_TSAN=ON -DMONO_MSCKF_ASAN=OFF -DMONO_MSCKF_BUILD_TESTS=OFF); fi ;;
   *) echo "[mono_msckf] --sanitize takes address or thread, not '$sanitize'" >&2; exit 2 ;;
 esac
 source "$(dirname "$0")/common.sh"
@@ -58,6 +59,9 @@ source_ros_ws
 # offline runner) go to files under $san_dir, checked after the rostests; ctest prints them inline.
 san_dir="$MONO_MSCKF_LOGS/sanitizer_reports"
 rostest_env=()
+# The rostests play their bags and stream their messages this many times slower under a sanitizer
+# (test/ros/rostest_support.py): ASan + UBSan at -O1 ran the filter's tests 16-17x slower.
+slowdown="${MONO_MSCKF_TEST_SLOWDOWN:-10}"
 case "$sanitize" in
   address)
     export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=1:strict_init_order=1"
@@ -66,13 +70,13 @@ case "$sanitize" in
     # the ASan run time must be loaded first, so it is preloaded into every process of the rostests
     # (Python included: no leak detection there, the interpreter's exit-time leaks are not ours).
     libasan="$(gcc -print-file-name=libasan.so)"
-    rostest_env=(LD_PRELOAD="$libasan"
+    rostest_env=(LD_PRELOAD="$libasan" MONO_MSCKF_TEST_SLOWDOWN="$slowdown"
                  ASAN_OPTIONS="detect_leaks=0:halt_on_error=1:log_path=$san_dir/asan"
                  UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$san_dir/ubsan") ;;
   thread)
     export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4"
     libtsan="$(gcc -print-file-name=libtsan.so)"
-    rostest_env=(LD_PRELOAD="$libtsan"
+    rostest_env=(LD_PRELOAD="$libtsan" MONO_MSCKF_TEST_SLOWDOWN="$slowdown"
                  TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:log_path=$san_dir/tsan") ;;
 esac
 
@@ -91,29 +95,36 @@ passed=0
 failed=0
 skipped=0
 
-log "gtest (ctest) on the core${sanitize:+ ($sanitize sanitizer)}"
-ctest_log="$MONO_MSCKF_LOGS/ctest.log"
-# --no-tests=error: a build that registered no test is a failure, not "0 tests, all passed". CMake
-# before 3.17 (Ubuntu 20.04 has 3.16) lacks the flag: there the "No tests were found" line decides.
-no_tests_flag=()
-ctest_version=$(ctest --version | head -1 | grep -oE '[0-9]+\.[0-9]+' | head -1)
-if printf '3.17\n%s\n' "$ctest_version" | sort -V -C; then no_tests_flag=(--no-tests=error); fi
-( cd "$MONO_MSCKF_WS/build/mono_msckf" 2>/dev/null || cd "$MONO_MSCKF_WS/build"
-  # Sanitizer runs take 10-20x the normal time (ASan + UBSan at -O1), so their tests run in parallel.
-  ctest --output-on-failure "${no_tests_flag[@]}" ${sanitize:+-j"$(nproc)"} \
-    --timeout "$([ -n "$sanitize" ] && echo 2700 || echo 900)" ) 2>&1 | tee "$ctest_log"
-ctest_rc=${PIPESTATUS[0]}
-grep -q 'No tests were found' "$ctest_log" && ctest_rc=1
-[ "$ctest_rc" = 0 ] || status=1
-summary+=("ctest: $(grep -E 'tests passed|tests failed|No tests were found' "$ctest_log" | tail -1)")
-ct_total=$(grep -oE 'out of [0-9]+' "$ctest_log" | tail -1 | grep -oE '[0-9]+' || echo 0)
-ct_failed=$(grep -oE '[0-9]+ tests failed' "$ctest_log" | tail -1 | grep -oE '^[0-9]+' || echo 0)
-# Skipped binaries (their tests called GTEST_SKIP, none failed) are listed under "did not run".
-ct_skipped=$(grep -cE '^[[:space:]]*[0-9]+ - .* \(Skipped\)$' "$ctest_log" || true)
-[ "$ctest_rc" = 0 ] || [ "${ct_failed:-0}" -gt 0 ] || ct_failed=1
-passed=$((passed + ${ct_total:-0} - ${ct_failed:-0} - ${ct_skipped:-0}))
-failed=$((failed + ${ct_failed:-0})); skipped=$((skipped + ${ct_skipped:-0}))
-[ "${ct_skipped:-0}" = 0 ] || summary+=("ctest: ${ct_skipped} test binaries skipped (see 'did not run' above)")
+# The TSan build has no gtests (MONO_MSCKF_BUILD_TESTS=OFF): the core is single-threaded; the threads
+# are the nodelets' and the offline runner's, which the rostests drive.
+if [ "$sanitize" = thread ]; then
+  summary+=("ctest: not built under TSan (single-threaded core tests); the rostests below are the TSan run")
+else
+  log "gtest (ctest) on the core${sanitize:+ ($sanitize sanitizer)}"
+  ctest_log="$MONO_MSCKF_LOGS/ctest.log"
+  # --no-tests=error: a build that registered no test is a failure, not "0 tests, all passed". CMake
+  # before 3.17 (Ubuntu 20.04 has 3.16) lacks the flag: there the "No tests were found" line decides.
+  no_tests_flag=()
+  ctest_version=$(ctest --version | head -1 | grep -oE '[0-9]+\.[0-9]+' | head -1)
+  if printf '3.17\n%s\n' "$ctest_version" | sort -V -C; then no_tests_flag=(--no-tests=error); fi
+  ( cd "$MONO_MSCKF_WS/build/mono_msckf" 2>/dev/null || cd "$MONO_MSCKF_WS/build"
+    # Sanitizer runs take 10-30x the normal time (ASan + UBSan at -O1: test_estimator_intrinsics 92 s ->
+    # 43 min on a loaded 2-core machine), so their tests run in parallel, with a longer timeout.
+    ctest --output-on-failure "${no_tests_flag[@]}" ${sanitize:+-j"$(nproc)"} \
+      --timeout "$([ -n "$sanitize" ] && echo 5400 || echo 900)" ) 2>&1 | tee "$ctest_log"
+  ctest_rc=${PIPESTATUS[0]}
+  grep -q 'No tests were found' "$ctest_log" && ctest_rc=1
+  [ "$ctest_rc" = 0 ] || status=1
+  summary+=("ctest: $(grep -E 'tests passed|tests failed|No tests were found' "$ctest_log" | tail -1)")
+  ct_total=$(grep -oE 'out of [0-9]+' "$ctest_log" | tail -1 | grep -oE '[0-9]+' || echo 0)
+  ct_failed=$(grep -oE '[0-9]+ tests failed' "$ctest_log" | tail -1 | grep -oE '^[0-9]+' || echo 0)
+  # Skipped binaries (their tests called GTEST_SKIP, none failed) are listed under "did not run".
+  ct_skipped=$(grep -cE '^[[:space:]]*[0-9]+ - .* \(Skipped\)$' "$ctest_log" || true)
+  [ "$ctest_rc" = 0 ] || [ "${ct_failed:-0}" -gt 0 ] || ct_failed=1
+  passed=$((passed + ${ct_total:-0} - ${ct_failed:-0} - ${ct_skipped:-0}))
+  failed=$((failed + ${ct_failed:-0})); skipped=$((skipped + ${ct_skipped:-0}))
+  [ "${ct_skipped:-0}" = 0 ] || summary+=("ctest: ${ct_skipped} test binaries skipped (see 'did not run' above)")
+fi
 
 if [ -z "$sanitize" ] && [ -d "$MONO_MSCKF_ROOT/test/scripts" ] && ls "$MONO_MSCKF_ROOT"/test/scripts/test_*.py >/dev/null 2>&1; then
   log "pytest on scripts/"
@@ -142,6 +153,12 @@ if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; th
     summary+=("rostest $(basename "$t"): $(grep -oE 'RESULT: [A-Z]+' "$rt_log" | tail -1) rc=$rc")
   done
   if [ -n "$sanitize" ]; then
+    # UBSan in a process it was not preloaded into (the plugin links it) may print to the
+    # process's stderr, i.e. the rostest log, instead of log_path: those count as reports too.
+    grep -l -E "runtime error:|ERROR: AddressSanitizer|WARNING: ThreadSanitizer" "$MONO_MSCKF_LOGS"/rostest_*.log \
+      2>/dev/null | while read -r f; do
+        grep -A 30 -E "runtime error:|ERROR: AddressSanitizer|WARNING: ThreadSanitizer" "$f" > "$san_dir/in_$(basename "$f")"
+      done
     reports=$(find "$san_dir" -type f -size +0 2>/dev/null | sort)
     if [ -n "$reports" ]; then
       status=1; failed=$((failed + 1))

@@ -183,6 +183,9 @@ void pointsToCloud(const std::vector<Vec3>& points, double t_s, const std::strin
   mod.resize(points.size());
   cloud->height = 1;
   cloud->width = static_cast<std::uint32_t>(points.size());
+  // An iterator over an empty cloud takes data.front() of an empty vector (undefined behaviour: UBSan
+  // stopped the nodelet manager on the first frame without points).
+  if (points.empty()) return;
   sensor_msgs::PointCloud2Iterator<float> x(*cloud, "x"), y(*cloud, "y"), z(*cloud, "z");
   for (const Vec3& p : points) {
     *x = static_cast<float>(p.x());

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 
 #include "mono_msckf/ros/conversions.h"
 
@@ -42,4 +43,28 @@ TEST(Conversions, GrayImageOnlyFromWellFormedEightBitMessages) {
   EXPECT_FALSE(grayFromImageMsg(image("16UC1", 64, 48, 128, 128 * 48), &why));
   EXPECT_NE(why.find("encoding '16UC1'"), std::string::npos) << why;
   EXPECT_FALSE(grayFromImageMsg(image("32FC1", 64, 48, 256, 256 * 48), &why));
+}
+
+TEST(Conversions, PointCloudOfNoPointsIsEmptyNotUndefined) {
+  // The filter's first frames have no triangulated points; building iterators over the empty cloud
+  // was undefined behaviour (UBSan stopped the nodelet manager in the ASan rostest).
+  sensor_msgs::PointCloud2 cloud;
+  pointsToCloud({}, 12.5, "world", &cloud);
+  EXPECT_EQ(cloud.width, 0u);
+  EXPECT_EQ(cloud.height, 1u);
+  EXPECT_TRUE(cloud.data.empty());
+  ASSERT_EQ(cloud.fields.size(), 3u);
+  EXPECT_EQ(cloud.header.frame_id, "world");
+  const std::vector<Vec3> points = {Vec3(1.0, 2.0, 3.0), Vec3(-4.5, 0.25, 8.0)};
+  pointsToCloud(points, 12.5, "world", &cloud);
+  ASSERT_EQ(cloud.width, 2u);
+  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
+  for (const Vec3& p : points) {
+    EXPECT_FLOAT_EQ(*x, static_cast<float>(p.x()));
+    EXPECT_FLOAT_EQ(*y, static_cast<float>(p.y()));
+    EXPECT_FLOAT_EQ(*z, static_cast<float>(p.z()));
+    ++x;
+    ++y;
+    ++z;
+  }
 }
