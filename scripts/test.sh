@@ -74,10 +74,13 @@ case "$sanitize" in
                  ASAN_OPTIONS="detect_leaks=0:halt_on_error=1:log_path=$san_dir/asan"
                  UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$san_dir/ubsan") ;;
   thread)
-    export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4"
+    # scripts/tsan.supp: races and lock-order inversions inside uninstrumented ROS code only; why, and
+    # the triage that justified each entry, is in the file. The counts of what matched are printed.
+    tsan_common="halt_on_error=0:second_deadlock_stack=1:history_size=4:suppressions=$MONO_MSCKF_ROOT/scripts/tsan.supp"
+    export TSAN_OPTIONS="$tsan_common"
     libtsan="$(gcc -print-file-name=libtsan.so)"
     rostest_env=(LD_PRELOAD="$libtsan" MONO_MSCKF_TEST_SLOWDOWN="$slowdown"
-                 TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:history_size=4:log_path=$san_dir/tsan") ;;
+                 TSAN_OPTIONS="$tsan_common:print_suppressions=1:log_path=$san_dir/tsan") ;;
 esac
 
 # The rostests import these through Debian's python3; a missing one is a set-up bug, said plainly here
@@ -159,7 +162,15 @@ if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; th
       2>/dev/null | while read -r f; do
         grep -A 30 -E "runtime error:|ERROR: AddressSanitizer|WARNING: ThreadSanitizer" "$f" > "$san_dir/in_$(basename "$f")"
       done
-    reports=$(find "$san_dir" -type f -size +0 2>/dev/null | sort)
+    # A TSan log that only lists the suppressions it matched is not a report; its counts go to the summary.
+    suppressed=$(cat "$san_dir"/tsan.* 2>/dev/null | awk '/^ThreadSanitizer: Matched/ {on=1; next}
+      on && /^ *[0-9]+ (race|deadlock|signal|mutex|thread|called_from_lib):/ {n[$2]+=$1; next} {on=0}
+      END {for (k in n) printf "%s%s x%d", (c++ ? ", " : ""), k, n[k]}')
+    [ -z "$suppressed" ] || summary+=("$sanitize sanitizer: suppressed (scripts/tsan.supp, ROS-internal): $suppressed")
+    reports=$(for f in $(find "$san_dir" -type f -size +0 2>/dev/null | sort); do
+                awk '/^ThreadSanitizer: Matched/ {on=1; next} on && /^ *[0-9]+ [a-z_]+:/ {next} /^[[:space:]]*$/ {next}
+                     {on=0; bad=1} END {exit !bad}' "$f" && echo "$f"
+              done)
     if [ -n "$reports" ]; then
       status=1; failed=$((failed + 1))
       summary+=("$sanitize sanitizer: reports from the rostest processes: $(echo "$reports" | tr '\n' ' ')")

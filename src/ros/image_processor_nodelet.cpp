@@ -13,6 +13,14 @@
 namespace mono_msckf {
 namespace enc = sensor_msgs::image_encodings;
 
+ImageProcessorNodelet::~ImageProcessorNodelet() {
+  // No new deliveries, then wait for the callbacks still running (callback_gate.h).
+  image_sub_.shutdown();
+  imu_sub_.shutdown();
+  gyro_bias_sub_.shutdown();
+  gate_.close();
+}
+
 void ImageProcessorNodelet::onInit() {
   ros::NodeHandle& nh = getMTNodeHandle();
   ros::NodeHandle& pnh = getMTPrivateNodeHandle();
@@ -56,7 +64,8 @@ void ImageProcessorNodelet::restartLocked(const std::string& why) {
 }
 
 void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
-  if (!running_) return;
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass || !running_) return;
   imu_.push(imuFromMsg(*msg));
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
@@ -64,6 +73,8 @@ void ImageProcessorNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
 }
 
 void ImageProcessorNodelet::gyroBiasCallback(const geometry_msgs::Vector3StampedConstPtr& msg) {
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass) return;
   const Vec3 bg(msg->vector.x, msg->vector.y, msg->vector.z);
   if (!bg.allFinite()) return;  // the back-end never publishes one; a foreign publisher might
   std::lock_guard<std::mutex> lock(gyro_bias_mutex_);
@@ -88,7 +99,8 @@ void ImageProcessorNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
 }
 
 void ImageProcessorNodelet::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
-  if (!running_) return;
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass || !running_) return;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     imageLocked(msg);

@@ -15,7 +15,13 @@
 namespace mono_msckf {
 
 MsckfNodelet::~MsckfNodelet() {
+  // No new deliveries, then wait for the callbacks still running (callback_gate.h).
   diag_timer_.stop();
+  imu_sub_.shutdown();
+  features_sub_.shutdown();
+  reset_srv_.shutdown();
+  write_calibration_srv_.shutdown();
+  gate_.close();
   // On shutdown (manager stopped, nodelet unloaded) the calibration the run ended with is kept.
   std::lock_guard<std::mutex> lock(mutex_);
   std::string summary;
@@ -84,7 +90,8 @@ void MsckfNodelet::onInit() {
 }
 
 void MsckfNodelet::imuCallback(const sensor_msgs::ImuConstPtr& msg) {
-  if (!running_) return;
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass || !running_) return;
   imu_.push(imuFromMsg(*msg));
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;  // a frame is being processed: it drains the inbox before releasing
@@ -117,7 +124,8 @@ void MsckfNodelet::handleImuLocked(const ImuStreamCheck::Result& r) {
 }
 
 void MsckfNodelet::featuresCallback(const ImageFeaturesConstPtr& msg) {
-  if (!running_) return;
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass || !running_) return;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     featuresLocked(msg);
@@ -293,6 +301,8 @@ void MsckfNodelet::noteDivergenceLocked(const EstimatorOutput& out) {
 }
 
 bool MsckfNodelet::resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass) return false;  // shutting down
   std::lock_guard<std::mutex> lock(mutex_);
   if (!running_) {
     res.success = false;
@@ -326,6 +336,8 @@ bool MsckfNodelet::writeCalibrationLocked(std::string* summary) {
 }
 
 bool MsckfNodelet::writeCalibrationService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass) return false;  // shutting down
   std::lock_guard<std::mutex> lock(mutex_);
   std::string summary;
   res.success = running_ && writeCalibrationLocked(&summary);
@@ -335,6 +347,8 @@ bool MsckfNodelet::writeCalibrationService(std_srvs::Trigger::Request&, std_srvs
 }
 
 void MsckfNodelet::diagnosticsTimer(const ros::WallTimerEvent&) {
+  const CallbackGate::Pass pass = gate_.enter();
+  if (!pass) return;
   if (updater_) updater_->force_update();
 }
 

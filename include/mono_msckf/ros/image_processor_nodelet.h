@@ -29,6 +29,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/frontend/gyro_bias_feedback.h"
 #include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/callback_gate.h"
 #include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/frame_stamp_check.h"
 
@@ -37,6 +38,7 @@ namespace mono_msckf {
 class ImageProcessorNodelet : public nodelet::Nodelet {
  public:
   ImageProcessorNodelet() = default;
+  ~ImageProcessorNodelet() override;
 
  private:
   struct PendingImage {
@@ -58,6 +60,7 @@ class ImageProcessorNodelet : public nodelet::Nodelet {
   void processLocked(const PendingImage& p);
   void restartLocked(const std::string& why);
 
+  CallbackGate gate_;  // every callback holds a pass; the destructor waits for them (callback_gate.h)
   std::mutex mutex_;
   ImuIntake imu_;
   PipelineConfig config_;

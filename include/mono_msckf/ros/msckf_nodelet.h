@@ -25,6 +25,7 @@
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/estimator.h"
 #include "mono_msckf/ros/adapter_options.h"
+#include "mono_msckf/ros/callback_gate.h"
 #include "mono_msckf/ros/imu_intake.h"
 #include "mono_msckf/ros/frame_stamp_check.h"
 
@@ -57,6 +58,7 @@ class MsckfNodelet : public nodelet::Nodelet {
   void publishOutputLocked(const EstimatorOutput& out);
   void publishImuRateOdomLocked();
 
+  CallbackGate gate_;  // every callback holds a pass; the destructor waits for them (callback_gate.h)
   std::mutex mutex_;
   ImuIntake imu_;
   PipelineConfig config_;
