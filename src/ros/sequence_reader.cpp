@@ -1,5 +1,4 @@
 #include "mono_msckf/ros/sequence_reader.h"
-#include "mono_msckf/ros/png_gray.h"
 
 #include <sys/stat.h>
 
@@ -18,6 +17,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "mono_msckf/ros/conversions.h"
+#include "mono_msckf/ros/png_gray.h"
 
 namespace mono_msckf {
 
