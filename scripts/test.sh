@@ -162,15 +162,24 @@ if [ "$quick" = 0 ] && ls "$MONO_MSCKF_ROOT"/test/ros/*.test >/dev/null 2>&1; th
       2>/dev/null | while read -r f; do
         grep -A 30 -E "runtime error:|ERROR: AddressSanitizer|WARNING: ThreadSanitizer" "$f" > "$san_dir/in_$(basename "$f")"
       done
-    # A TSan log that only lists the suppressions it matched is not a report; its counts go to the summary.
-    suppressed=$(cat "$san_dir"/tsan.* 2>/dev/null | awk '/^ThreadSanitizer: Matched/ {on=1; next}
-      on && /^ *[0-9]+ (race|deadlock|signal|mutex|thread|called_from_lib):/ {n[$2]+=$1; next} {on=0}
-      END {for (k in n) printf "%s%s x%d", (c++ ? ", " : ""), k, n[k]}')
-    [ -z "$suppressed" ] || summary+=("$sanitize sanitizer: suppressed (scripts/tsan.supp, ROS-internal): $suppressed")
-    reports=$(for f in $(find "$san_dir" -type f -size +0 2>/dev/null | sort); do
-                awk '/^ThreadSanitizer: Matched/ {on=1; next} on && /^ *[0-9]+ [a-z_]+:/ {next} /^[[:space:]]*$/ {next}
-                     {on=0; bad=1} END {exit !bad}' "$f" && echo "$f"
-              done)
+    if [ "$sanitize" = thread ]; then
+      # A TSan log that only lists the suppressions it matched is not a report; its counts go to the summary.
+      suppressed=$(cat "$san_dir"/tsan.* 2>/dev/null | awk '/^ThreadSanitizer: Matched/ {on=1; next}
+        on && /^ *[0-9]+ (race|deadlock|signal|mutex|thread|called_from_lib):/ {n[$2]+=$1; next} {on=0}
+        END {for (k in n) printf "%s%s x%d", (c++ ? ", " : ""), k, n[k]}')
+      [ -z "$suppressed" ] || summary+=("$sanitize sanitizer: suppressed by TSan (scripts/tsan.supp, ROS-internal): $suppressed")
+      # TSan cannot name our plugin's frames inside the nodelet manager: the triage names them with
+      # addr2line and applies the same suppressions; what it leaves is ours (scripts/tsan_triage.py).
+      triage=$(/usr/bin/python3 "$MONO_MSCKF_ROOT/scripts/tsan_triage.py" "$san_dir" "$MONO_MSCKF_ROOT/scripts/tsan.supp" \
+               "$MONO_MSCKF_WS/devel/lib" --residual "$MONO_MSCKF_LOGS/tsan_residual.txt")
+      triage_rc=$?
+      echo "$triage"
+      while IFS= read -r line; do summary+=("$sanitize sanitizer: $line"); done <<< "$triage"
+      reports=""
+      [ "$triage_rc" = 0 ] || reports="$MONO_MSCKF_LOGS/tsan_residual.txt"
+    else
+      reports=$(find "$san_dir" -type f -size +0 2>/dev/null | sort)
+    fi
     if [ -n "$reports" ]; then
       status=1; failed=$((failed + 1))
       summary+=("$sanitize sanitizer: reports from the rostest processes: $(echo "$reports" | tr '\n' ' ')")

@@ -27,7 +27,11 @@ def shared_data_dir():
 
 
 def venv_python_env():
+    """Environment for the venv's tools (scripts/evaluate, the renderer): the measuring side, not
+    the code under test, so without the sanitizer run's LD_PRELOAD. The venv's Python is not
+    Debian's, and with ThreadSanitizer preloaded it dies with SIGSEGV before its first line."""
     env = dict(os.environ)
+    env.pop("LD_PRELOAD", None)
     if "MONO_MSCKF_VENV" not in env:
         local = os.path.join(ROOT, ".venv")
         if os.path.isdir(local):

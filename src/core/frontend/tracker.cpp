@@ -24,6 +24,8 @@ const OptionList<KltOptions>& kltOptionList() {
         .add("forward_backward", &O::forward_backward, checks::any<bool>(), "", "track back and compare")
         .add("fb_threshold_px", &O::fb_threshold_px, checks::any<double>(), "px",
              "max forward-backward error (> 0 when forward_backward is on)")
+        .add("fb_basin_px", &O::fb_basin_px, checks::atLeast(0.0), "px",
+             "backward pass through the levels L with (forward result - seed) <= fb_basin_px * 2^L only; 0: all")
         .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped")
         .rule("fb_threshold_px > 0 when forward_backward is on", [](const O& o) {
           return !o.forward_backward || (std::isfinite(o.fb_threshold_px) && o.fb_threshold_px > 0.0)
@@ -97,13 +99,44 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
     idx.push_back(i);
   }
   if (fwd.empty()) return;
-  cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, fwd, back_, status_back_, err_, win, max_level, crit,
-                           cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
   const double thr2 = options_.fb_threshold_px * options_.fb_threshold_px;
+  auto check = [&](const std::vector<cv::Point2f>& back, const std::vector<unsigned char>& status,
+                   const std::vector<std::size_t>& which) {
+    for (std::size_t k = 0; k < which.size(); ++k) {
+      const std::size_t i = which[k];
+      const double dx = back[k].x - prev_px[i].x, dy = back[k].y - prev_px[i].y;
+      if (!status[k] || !(dx * dx + dy * dy <= thr2)) (*ok)[i] = 0;
+    }
+  };
+  if (!(options_.fb_basin_px > 0.0) || max_level == 0) {
+    cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, fwd, back_, status_back_, err_, win, max_level, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+    check(back_, status_back_, idx);
+    return;
+  }
+  // One call per number of levels: the points that the forward pass moved least need fewest.
+  std::vector<int> levels(idx.size());
   for (std::size_t k = 0; k < idx.size(); ++k) {
-    const std::size_t i = idx[k];
-    const double dx = back_[k].x - prev_px[i].x, dy = back_[k].y - prev_px[i].y;
-    if (!status_back_[k] || !(dx * dx + dy * dy <= thr2)) (*ok)[i] = 0;
+    const cv::Point2f moved = fwd[k] - seed[idx[k]];
+    const double d = std::hypot(moved.x, moved.y);
+    int level = 0;
+    while (level < max_level && d > options_.fb_basin_px * static_cast<double>(1 << level)) ++level;
+    levels[k] = level;
+  }
+  for (int level = 0; level <= max_level; ++level) {
+    group_fwd_.clear();
+    group_back_.clear();
+    group_idx_.clear();
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      if (levels[k] != level) continue;
+      group_fwd_.push_back(fwd[k]);
+      group_back_.push_back(back_[k]);
+      group_idx_.push_back(idx[k]);
+    }
+    if (group_idx_.empty()) continue;
+    cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, group_fwd_, group_back_, status_back_, err_, win, level, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+    check(group_back_, status_back_, group_idx_);
   }
 }
 

@@ -24,6 +24,11 @@ struct KltOptions {
   double min_eig_threshold = 1e-4;  // OpenCV's minEigThreshold: rejects textureless windows
   bool forward_backward = true;
   double fb_threshold_px = 1.0;
+  // Backward pass through only the pyramid levels a point needs: one whose forward result moved d px
+  // from its seed goes back through the levels L with d <= fb_basin_px * 2^L (the search reach of L
+  // levels), all levels when d is larger; 0 = every point through all levels. Fewer levels only make
+  // the check stricter (the pass can travel less far to come back), and cost less.
+  double fb_basin_px = 0.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
 
   std::string validate() const;  // every bad value, one per line; empty when valid
@@ -52,7 +57,8 @@ class KltTracker {
  private:
   KltOptions options_;
   // Scratch buffers, reused to avoid per-frame allocations.
-  mutable std::vector<cv::Point2f> back_;
+  mutable std::vector<cv::Point2f> back_, group_fwd_, group_back_;
+  mutable std::vector<std::size_t> group_idx_;
   mutable std::vector<unsigned char> status_, status_back_;
   mutable std::vector<float> err_;
 };
