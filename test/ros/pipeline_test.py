@@ -130,7 +130,8 @@ class PipelineTest(unittest.TestCase):
     def run_offline(self):
         out = os.path.join(self.tmp, "offline")
         res = subprocess.run([os.path.join(rs.ROOT, "scripts", "offline"), "--input", self.bag, "--out", out,
-                              "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
+                              "--quiet"], env=rs.without_preload(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             universal_newlines=True)
         log(res.stdout[-1500:])
         self.assertEqual(res.returncode, 0, "offline runner failed")
         return rs.read_tum(os.path.join(out, "trajectory.tum"))

@@ -26,12 +26,19 @@ def shared_data_dir():
     return os.path.realpath(os.path.join(ROOT, "..", "shared", "data"))
 
 
-def venv_python_env():
-    """Environment for the venv's tools (scripts/evaluate, the renderer): the measuring side, not
-    the code under test, so without the sanitizer run's LD_PRELOAD. The venv's Python is not
-    Debian's, and with ThreadSanitizer preloaded it dies with SIGSEGV before its first line."""
+def without_preload():
+    """The environment minus the sanitizer run's LD_PRELOAD (scripts/test.sh --sanitize), for the
+    scripts/ wrappers. Bash and the venv's Python die with SIGSEGV before their first line when
+    ThreadSanitizer is preloaded into them. The preload is only for the uninstrumented nodelet manager.
+    The offline runner's binary links its sanitizer itself, and TSAN_OPTIONS and ASAN_OPTIONS stay."""
     env = dict(os.environ)
     env.pop("LD_PRELOAD", None)
+    return env
+
+
+def venv_python_env():
+    """Environment for the venv's tools (scripts/evaluate, the renderer)."""
+    env = without_preload()
     if "MONO_MSCKF_VENV" not in env:
         local = os.path.join(ROOT, ".venv")
         if os.path.isdir(local):
