@@ -136,3 +136,42 @@ TEST(KltTracker, GyroSeedTracksAFiveDegreeRotationThatUnseededLoses) {
   EXPECT_LT(share_u, 0.6);
   EXPECT_GT(share_s - share_u, 0.3);
 }
+
+// The backward check through only the levels a point's forward correction needs (fb_basin_px) must
+// keep the correct tracks the full check keeps, with no larger share of wrong ones among those it
+// keeps. Unseeded, the corrections are the whole rotation flow (up to ~25 px at 3 deg), so every
+// level count is exercised.
+TEST(KltTracker, LevelLimitedBackwardCheckKeepsWhatTheFullCheckKeeps) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_EQ(frames.images.size(), 1u);
+  const CameraModel cam = test::eurocCalibration().cameraModel();
+  KltOptions full, limited;
+  full.fb_basin_px = 0.0;
+  limited.fb_basin_px = KltOptions().fb_basin_px;
+  ASSERT_GT(limited.fb_basin_px, 0.0) << "the default is the level-limited check";
+  const Vec3 axes[] = {Vec3(0.1, 1.0, 0.05), Vec3(1.0, 0.2, 0.1), Vec3(0.6, -0.7, 0.3)};
+  int correct_full = 0, wrong_full = 0, correct_limited = 0, wrong_limited = 0;
+  unsigned seed = 300;
+  for (bool seeded : {true, false}) {
+    for (double deg : {0.5, 1.5, 3.0}) {
+      for (const Vec3& axis : axes) {
+        const Mat3 R = expSO3(axis.normalized() * deg * M_PI / 180.0);
+        seed += 2;
+        const TrackStats f = trackWarp(frames.images[0], cam, R, seeded, full, seed);
+        const TrackStats l = trackWarp(frames.images[0], cam, R, seeded, limited, seed);
+        correct_full += f.correct;
+        wrong_full += f.tracked - f.correct;
+        correct_limited += l.correct;
+        wrong_limited += l.tracked - l.correct;
+      }
+    }
+  }
+  std::printf("[measured] backward check through all levels: %d correct, %d wrong kept; through the levels "
+              "needed (fb_basin_px %.1f): %d correct, %d wrong kept\n",
+              correct_full, wrong_full, limited.fb_basin_px, correct_limited, wrong_limited);
+  EXPECT_GE(correct_limited, correct_full * 99 / 100);
+  const double wrong_share_full = static_cast<double>(wrong_full) / (correct_full + wrong_full);
+  const double wrong_share_limited = static_cast<double>(wrong_limited) / (correct_limited + wrong_limited);
+  EXPECT_LE(wrong_share_limited, 1.1 * wrong_share_full);
+}

@@ -24,11 +24,14 @@ struct KltOptions {
   double min_eig_threshold = 1e-4;  // OpenCV's minEigThreshold: rejects textureless windows
   bool forward_backward = true;
   double fb_threshold_px = 1.0;
-  // Backward pass through only the pyramid levels a point needs: one whose forward result moved d px
-  // from its seed goes back through the levels L with d <= fb_basin_px * 2^L (the search reach of L
-  // levels), all levels when d is larger; 0 = every point through all levels. Fewer levels only make
-  // the check stricter (the pass can travel less far to come back), and cost less.
-  double fb_basin_px = 0.0;
+  // Backward pass through only the pyramid levels a point needs. A point whose forward result moved
+  // d px from its seed goes back through the fewest levels whose reach covers d, up to all of them;
+  // the reach of a level is fb_basin_px times its scale: levels 0..L reach fb_basin_px * 2^L. With
+  // 0, every point goes back through all levels. Why: the backward pass starts d px from where it
+  // must end, and a small d needs no coarse level. 3 px saved 8 % of the offline runner's CPU time
+  // at the same ATE over 12 renders (README, "Offline speed"). On rotation warps of a real frame it
+  // keeps 4 % more correct tracks, with the same share of wrong ones (test_frontend_tracker).
+  double fb_basin_px = 3.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
 
   std::string validate() const;  // every bad value, one per line; empty when valid
