@@ -112,17 +112,20 @@ class PipelineTest(unittest.TestCase):
             p.send_signal(signal.SIGCONT)
         self.assertEqual(p.wait(timeout=180 * rs.SLOWDOWN), 0, "rosbag play failed")
         # The pipeline may still work through a backlog (5x on a busy machine): wait until the
-        # filter's IMU counter (diagnostics, 1 Hz) stops moving, and has reached imu_target when one
-        # is given (a frame processed for seconds holds the counter still with samples queued).
+        # filter's IMU counter (diagnostics, 1 Hz) and the odometry stop moving, and the counter has
+        # reached imu_target when one is given (a frame processed for seconds holds the counter
+        # still with samples queued). The IMU is consumed long before the last frames when the
+        # filter is slow (a sanitizer build: ~300 ms a frame); odometry of those frames arriving
+        # after this returns would be counted as the next run's.
         last, stable_since = None, time.time()
         deadline = time.time() + 40.0 * rs.SLOWDOWN
         while time.time() < deadline:
             time.sleep(0.5)
             with self.lock:
-                now = self.diag.get("imu samples")
+                now = (self.diag.get("imu samples"), self.odom.count())
             if now != last:
                 last, stable_since = now, time.time()
-            elif time.time() - stable_since > 2.5 and (imu_target is None or int(now or 0) >= imu_target):
+            elif time.time() - stable_since > 2.5 and (imu_target is None or int(now[0] or 0) >= imu_target):
                 break
         log("played %s at %.3gx in %.1f s wall" % (os.path.basename(self.bag), play_rate, time.time() - t0))
         return self.odom.take()
@@ -283,6 +286,9 @@ class PipelineTest(unittest.TestCase):
         log("bag started %.0f s in: %d odometry messages; diagnostics: %s" %
             (start_mid, len(mid), diag_mid.get("_message")))
         self.assertGreater(len(mid), 100, "the filter did not start from motion")
+        # All of the new timeline: a late message of the previous run would precede a jump back.
+        stamps = [m[0] for m in mid]
+        self.assertTrue(all(b > a for a, b in zip(stamps, stamps[1:])), "odometry of the previous run counted")
         t_mid_init = mid[0][0] - (t_first + start_mid)
         log("started mid-way: first odometry %.2f s after the first image played" % t_mid_init)
         self.assertLess(t_mid_init, 3.0, "dynamic initialization took longer than 3 s of data")

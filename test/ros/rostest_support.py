@@ -124,3 +124,7 @@ class OdomRecorder(object):
         with self.lock:
             out, self.poses = self.poses, []
             return out
+
+    def count(self):
+        with self.lock:
+            return len(self.poses)
