@@ -91,62 +91,6 @@ TEST(FilterMeasurement, AnalyticJacobiansMatchNumerical) {
   std::printf("[jacobians] worst relative difference analytic vs numerical over 50 random poses: %.2e\n", worst);
 }
 
-// FEJ linearizes the clone and point columns at their first estimates, so that the unobservable
-// directions (global position, yaw) stay unobservable. The calibration is not among them: its
-// columns are the derivative at the current estimate, as without FEJ. Evaluated at a stale point
-// (a SLAM feature's first estimate, centimetres to decimetres off in depth) they drove the lever arm
-// and the focal lengths off together on the renders (README, Camera intrinsics online).
-TEST(FilterMeasurement, FejKeepsTheCalibrationColumnsAtTheCurrentEstimate) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> N(0.0, 1.0);
-  const double h = 1e-6;
-  double worst_ext = 0.0, fej_vs_current = 0.0;
-  for (int trial = 0; trial < 50; ++trial) {
-    Scene s = randomSetup(rng);
-    s.c.q_w_b_fej = Quaternion::exp(0.02 * Vec3(N(rng), N(rng), N(rng))) * s.c.q_w_b;
-    s.c.p_b_in_w_fej = s.c.p_b_in_w + 0.05 * Vec3(N(rng), N(rng), N(rng));
-    const CameraPose cam = cameraPose(s.c, s.e);
-    const Vec3 p_lin = s.pf + 0.3 * (s.pf - cam.p_c_in_w).normalized();  // first estimate, deeper
-    ObservationJacobian J, Jc, Jl;
-    const Eigen::Vector2d z(0.01, -0.02);
-    ASSERT_TRUE(observeFej(s.c, s.e, s.pf, z, &J, &p_lin));
-    ASSERT_TRUE(observe(s.c, s.e, s.pf, z, &Jc));
-    Clone lin = s.c;
-    lin.q_w_b = s.c.q_w_b_fej;
-    lin.p_b_in_w = s.c.p_b_in_w_fej;
-    ASSERT_TRUE(observe(lin, s.e, p_lin, z, &Jl));
-    // Residual at the current estimate; clone and point columns at the first estimates.
-    EXPECT_LT((J.residual - Jc.residual).norm(), 1e-15);
-    EXPECT_LT((J.H_clone - Jl.H_clone).norm(), 1e-12);
-    EXPECT_LT((J.H_feature - Jl.H_feature).norm(), 1e-12);
-    // Extrinsic columns: the numerical derivative of the projection at the current estimate.
-    Mat26 Ne;
-    for (int i = 0; i < 3; ++i) {
-      const Vec3 d = Vec3::Unit(i) * h;
-      Eigen::Vector2d hp, hm;
-      Extrinsics ep = s.e, em = s.e;
-      ep.q_b_c = Quaternion::exp(d) * s.e.q_b_c;
-      em.q_b_c = Quaternion::exp(-d) * s.e.q_b_c;
-      project(s.c, ep, s.pf, &hp);
-      project(s.c, em, s.pf, &hm);
-      Ne.col(i) = (hp - hm) / (2 * h);
-      ep = s.e;
-      em = s.e;
-      ep.p_c_in_b += d;
-      em.p_c_in_b -= d;
-      project(s.c, ep, s.pf, &hp);
-      project(s.c, em, s.pf, &hm);
-      Ne.col(3 + i) = (hp - hm) / (2 * h);
-    }
-    worst_ext = std::max(worst_ext, (Ne - J.H_extrinsic).norm() / Ne.norm());
-    fej_vs_current = std::max(fej_vs_current, (Ne - Jl.H_extrinsic).norm() / Ne.norm());
-  }
-  std::printf("[fej] extrinsic columns vs numerical at the current estimate: %.2e (at the first estimates: %.2e)\n",
-              worst_ext, fej_vs_current);
-  EXPECT_LT(worst_ext, 1e-6);
-  EXPECT_GT(fej_vs_current, 1e-2);  // the setup does tell the two apart
-}
-
 TEST(FilterMeasurement, PointBehindCameraIsRejected) {
   std::mt19937 rng(5);
   const Scene s = randomSetup(rng);

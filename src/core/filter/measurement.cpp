@@ -60,17 +60,13 @@ bool observationWhitening(const FilterState& s, const Eigen::Vector2d& predicted
 
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
                 ObservationJacobian* out, const Vec3* p_f_lin) {
-  ObservationJacobian current;
-  if (!observe(c, e, p_f_in_w, z, &current)) return false;
+  Eigen::Vector2d h;
+  if (!project(c, e, p_f_in_w, &h)) return false;
   Clone lin = c;
   lin.q_w_b = c.q_w_b_fej;
   lin.p_b_in_w = c.p_b_in_w_fej;
   if (!observe(lin, e, p_f_lin ? *p_f_lin : p_f_in_w, z, out)) return false;
-  out->residual = current.residual;
-  // The unobservable directions (global position, yaw) move clones, velocities and points only, so
-  // the calibration's columns can stay the derivative at the best estimate. At a SLAM point's first
-  // estimate they pulled the lever arm and the focal lengths off together (README).
-  out->H_extrinsic = current.H_extrinsic;
+  out->residual = z - h;
   return true;
 }
 

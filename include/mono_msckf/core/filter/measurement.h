@@ -40,9 +40,8 @@ struct ObservationJacobian {
 bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
              ObservationJacobian* out);
 
-// FEJ variant: residual and extrinsic columns at the current estimate; clone and point columns at
-// the clone's first estimate (q_w_b_fej, p_b_in_w_fej) and at p_f_lin if given (a landmark's first
-// estimate), else at p_f_in_w. Only the latter span the unobservable directions FEJ must preserve.
+// FEJ variant: residual at clone c, Jacobians at the clone's first estimate (q_w_b_fej, p_b_in_w_fej).
+// p_f_lin (if given): the point's own linearization point (a landmark's first estimate).
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
                 ObservationJacobian* out, const Vec3* p_f_lin = nullptr);
 
