@@ -1,6 +1,7 @@
 // Numerical vs analytic Jacobians of the measurement model, with the error conventions of
 // filter/state.h (world-frame clone rotation error, body-frame extrinsic rotation error).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <random>
 
@@ -125,4 +126,71 @@ TEST(FilterMeasurement, IntrinsicJacobianMatchesNumericalUndistortion) {
                 toString(cam.model()), worst);
     EXPECT_LT(worst, 1e-5) << toString(cam.model());
   }
+}
+
+// FEJ for a landmark: the Jacobian at the first estimates (clone pose, point) times the depth ratio,
+// so the unobservable directions (global position, yaw) stay in the nullspace while the projection
+// has the sensitivity (1 / depth) of the point's current depth (filter/measurement.h).
+TEST(FilterMeasurement, FejJacobiansAreTheFirstEstimatesScaledToTheCurrentDepth) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> N(0.0, 1.0);
+  double worst_scale = 0.0, worst_null = 0.0, worst_msckf = 0.0, unscaled_depth_err = 0.0, scaled_depth_err = 0.0;
+  for (int trial = 0; trial < 50; ++trial) {
+    Scene s = randomSetup(rng);
+    s.c.q_w_b_fej = Quaternion::exp(0.02 * Vec3(N(rng), N(rng), N(rng))) * s.c.q_w_b;
+    s.c.p_b_in_w_fej = s.c.p_b_in_w + 0.05 * Vec3(N(rng), N(rng), N(rng));
+    const CameraPose cam = cameraPose(s.c, s.e);
+    const Vec3 p_lin = s.pf + 0.3 * (s.pf - cam.p_c_in_w).normalized();  // first estimate, deeper
+    ObservationJacobian J, Jc, Jl;
+    const Eigen::Vector2d z(0.01, -0.02);
+    ASSERT_TRUE(observeFej(s.c, s.e, s.pf, z, &J, &p_lin));
+    ASSERT_TRUE(observe(s.c, s.e, s.pf, z, &Jc));
+    Clone lin = s.c;
+    lin.q_w_b = s.c.q_w_b_fej;
+    lin.p_b_in_w = s.c.p_b_in_w_fej;
+    ASSERT_TRUE(observe(lin, s.e, p_lin, z, &Jl));
+    EXPECT_LT((J.residual - Jc.residual).norm(), 1e-15);  // residual at the current estimate
+    EXPECT_NEAR(J.depth_m, Jc.depth_m, 1e-12);
+    // One scalar times the first-estimate Jacobian: the depth ratio.
+    const double s_expected = Jl.depth_m / Jc.depth_m;
+    worst_scale = std::max({worst_scale, (J.H_clone - s_expected * Jl.H_clone).norm() / J.H_clone.norm(),
+                            (J.H_feature - s_expected * Jl.H_feature).norm() / J.H_feature.norm(),
+                            (J.H_extrinsic - s_expected * Jl.H_extrinsic).norm() / J.H_extrinsic.norm()});
+    // An MSCKF feature (no first estimate of its own): the first-estimate Jacobian as it is.
+    ObservationJacobian Jm, Jm_lin;
+    ASSERT_TRUE(observeFej(s.c, s.e, s.pf, z, &Jm));
+    ASSERT_TRUE(observe(lin, s.e, s.pf, z, &Jm_lin));
+    worst_msckf = std::max({worst_msckf, (Jm.H_clone - Jm_lin.H_clone).norm(), (Jm.H_feature - Jm_lin.H_feature).norm(),
+                            (Jm.H_extrinsic - Jm_lin.H_extrinsic).norm(), (Jm.residual - Jc.residual).norm()});
+    // Unobservable directions at the first estimates: global translation t and yaw about world z.
+    const Vec3 t(N(rng), N(rng), N(rng));
+    const Vec3 ez = Vec3::UnitZ();
+    Eigen::Matrix<double, 6, 1> n_clone;
+    n_clone << ez, ez.cross(s.c.p_b_in_w_fej);
+    worst_null = std::max({worst_null, (J.H_clone.rightCols<3>() * t + J.H_feature * t).norm(),
+                           (J.H_clone * n_clone + J.H_feature * ez.cross(p_lin)).norm()});
+    // A first estimate that differs only in depth, along the current ray: the translation columns
+    // (lever arm, clone position, point) are then exactly the current ones, unscaled they are not.
+    ObservationJacobian Jd, Jd_lin;
+    Scene cur = s;
+    cur.c.q_w_b_fej = cur.c.q_w_b;
+    cur.c.p_b_in_w_fej = cur.c.p_b_in_w;
+    ASSERT_TRUE(observeFej(cur.c, cur.e, cur.pf, z, &Jd, &p_lin));
+    ASSERT_TRUE(observe(cur.c, cur.e, p_lin, z, &Jd_lin));
+    auto translation_cols = [](const ObservationJacobian& j) {
+      Eigen::Matrix<double, 2, 9> t;
+      t << j.H_extrinsic.rightCols<3>(), j.H_clone.rightCols<3>(), j.H_feature;
+      return t;
+    };
+    const double ref = translation_cols(Jc).norm();
+    scaled_depth_err = std::max(scaled_depth_err, (translation_cols(Jd) - translation_cols(Jc)).norm() / ref);
+    unscaled_depth_err = std::max(unscaled_depth_err, (translation_cols(Jd_lin) - translation_cols(Jc)).norm() / ref);
+  }
+  std::printf("[fej] scale %.1e, nullspace %.1e; translation columns of a point first seen deeper vs the current "
+              "ones: %.1e (unscaled %.3f)\n", worst_scale, worst_null, scaled_depth_err, unscaled_depth_err);
+  EXPECT_LT(worst_scale, 1e-12);
+  EXPECT_LT(worst_null, 1e-9);
+  EXPECT_LT(worst_msckf, 1e-12);
+  EXPECT_LT(scaled_depth_err, 1e-10);
+  EXPECT_GT(unscaled_depth_err, 0.05);  // the setup does tell them apart
 }

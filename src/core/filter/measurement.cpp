@@ -6,11 +6,15 @@ namespace mono_msckf {
 
 namespace {
 constexpr double kMinDepth = 1e-6;
+
+Vec3 pointInCamera(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w) {
+  const Vec3 p_in_b = c.q_w_b.conjugate().rotate(p_f_in_w - c.p_b_in_w);
+  return e.q_b_c.conjugate().rotate(p_in_b - e.p_c_in_b);
+}
 }
 
 bool project(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, Eigen::Vector2d* uv) {
-  const Vec3 p_in_b = c.q_w_b.conjugate().rotate(p_f_in_w - c.p_b_in_w);
-  const Vec3 p_in_c = e.q_b_c.conjugate().rotate(p_in_b - e.p_c_in_b);
+  const Vec3 p_in_c = pointInCamera(c, e, p_f_in_w);
   if (!(p_in_c.z() > kMinDepth)) return false;
   *uv = p_in_c.head<2>() / p_in_c.z();
   return true;
@@ -60,13 +64,22 @@ bool observationWhitening(const FilterState& s, const Eigen::Vector2d& predicted
 
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
                 ObservationJacobian* out, const Vec3* p_f_lin) {
-  Eigen::Vector2d h;
-  if (!project(c, e, p_f_in_w, &h)) return false;
+  const Vec3 p_in_c = pointInCamera(c, e, p_f_in_w);
+  if (!(p_in_c.z() > kMinDepth)) return false;
   Clone lin = c;
   lin.q_w_b = c.q_w_b_fej;
   lin.p_b_in_w = c.p_b_in_w_fej;
   if (!observe(lin, e, p_f_lin ? *p_f_lin : p_f_in_w, z, out)) return false;
-  out->residual = z - h;
+  if (p_f_lin) {
+    // One scalar keeps H N = 0 for the unobservable directions N of the first estimates, and gives
+    // the projection the sensitivity of the point's current depth (header).
+    const double to_current_depth = out->depth_m / p_in_c.z();
+    out->H_clone *= to_current_depth;
+    out->H_extrinsic *= to_current_depth;
+    out->H_feature *= to_current_depth;
+  }
+  out->residual = z - p_in_c.head<2>() / p_in_c.z();
+  out->depth_m = p_in_c.z();
   return true;
 }
 

@@ -25,7 +25,8 @@ const OptionList<KltOptions>& kltOptionList() {
         .add("fb_threshold_px", &O::fb_threshold_px, checks::any<double>(), "px",
              "max forward-backward error (> 0 when forward_backward is on)")
         .add("fb_basin_px", &O::fb_basin_px, checks::atLeast(0.0), "px",
-             "backward pass through the levels L with (forward result - seed) <= fb_basin_px * 2^L only; 0: all")
+             "backward pass through the fewest pyramid levels 0..L whose reach fb_basin_px * 2^L covers the "
+             "point's forward move from its seed; 0: always all levels")
         .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped")
         .rule("fb_threshold_px > 0 when forward_backward is on", [](const O& o) {
           return !o.forward_backward || (std::isfinite(o.fb_threshold_px) && o.fb_threshold_px > 0.0)
@@ -115,7 +116,8 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
     return;
   }
   // One call per number of levels: the points that the forward pass moved least need fewest.
-  std::vector<int> levels(idx.size());
+  std::vector<int>& levels = back_levels_;
+  levels.resize(idx.size());
   for (std::size_t k = 0; k < idx.size(); ++k) {
     const cv::Point2f moved = fwd[k] - seed[idx[k]];
     const double d = std::hypot(moved.x, moved.y);

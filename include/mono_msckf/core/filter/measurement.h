@@ -40,8 +40,17 @@ struct ObservationJacobian {
 bool observe(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
              ObservationJacobian* out);
 
-// FEJ variant: residual at clone c, Jacobians at the clone's first estimate (q_w_b_fej, p_b_in_w_fej).
-// p_f_lin (if given): the point's own linearization point (a landmark's first estimate).
+// FEJ variant: residual and depth_m at clone c, Jacobians at the clone's first estimate (q_w_b_fej,
+// p_b_in_w_fej). p_f_lin (if given): the point's own linearization point, a landmark's first
+// estimate; the Jacobians are then scaled by (depth at the first estimates) / (current depth).
+// Why the scale: each row is J_pi(p_in_c) M, and J_pi carries 1 / depth. A SLAM point's first depth
+// can be decimetres off its current one, while the intrinsic columns are taken at the current
+// estimate. At the stale depth the lever arm's optical-axis column (u/z, v/z) lost its ratio to the
+// focal-length column (u, v), a near-degenerate pair, and the lever arm drifted along the optical
+// axis (README, Camera intrinsics online). A scalar keeps every relation between the columns, so
+// H N = 0 still holds for the unobservable directions N (global position, yaw) of the first estimates.
+// An MSCKF feature (no p_f_lin) is re-triangulated at the current clones and stays unscaled: scaled
+// too, slow motion moved the tangential distortion beyond its prior std (weak-excitation test).
 bool observeFej(const Clone& c, const Extrinsics& e, const Vec3& p_f_in_w, const Eigen::Vector2d& z,
                 ObservationJacobian* out, const Vec3* p_f_lin = nullptr);
 

@@ -63,6 +63,7 @@ class KltTracker {
   mutable std::vector<cv::Point2f> back_, group_fwd_, group_back_;
   mutable std::vector<std::size_t> group_idx_;
   mutable std::vector<unsigned char> status_, status_back_;
+  mutable std::vector<int> back_levels_;
   mutable std::vector<float> err_;
 };
 
