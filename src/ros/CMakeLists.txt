@@ -25,6 +25,7 @@ if(MONO_MSCKF_HAVE_PIPELINE)
   list(APPEND MONO_MSCKF_ROS_COMMON_SOURCES
     ${PROJECT_SOURCE_DIR}/src/ros/sequence_reader.cpp
     ${PROJECT_SOURCE_DIR}/src/ros/png_gray.cpp
+    ${PROJECT_SOURCE_DIR}/src/ros/png_unfilter.cpp
     ${PROJECT_SOURCE_DIR}/src/ros/trajectory_writer.cpp)
 endif()
 

@@ -1,8 +1,9 @@
 #include "mono_msckf/ros/png_gray.h"
 
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
+
+#include "mono_msckf/ros/png_unfilter.h"
 
 #ifdef MONO_MSCKF_HAVE_LIBDEFLATE
 #include <libdeflate.h>
@@ -27,54 +28,6 @@ bool changesPixels(const std::uint8_t* type) {
   for (const char* name : {"tRNS", "gAMA", "sBIT", "sRGB", "iCCP", "cHRM"})
     if (chunkIs(type, name)) return true;
   return false;
-}
-
-// PNG filter types 0-4 (PNG spec, section 9) for one byte per pixel: each row is predicted from
-// the pixel to its left (a), above (b) and above-left (c) of the already decoded image.
-bool unfilterRow(int type, const std::uint8_t* in, const std::uint8_t* up, std::uint8_t* out, std::uint32_t width) {
-  switch (type) {
-    case 0:
-      std::memcpy(out, in, width);
-      return true;
-    case 1: {
-      std::uint8_t a = 0;
-      for (std::uint32_t x = 0; x < width; ++x) out[x] = a = static_cast<std::uint8_t>(in[x] + a);
-      return true;
-    }
-    case 2:
-      if (!up) {
-        std::memcpy(out, in, width);
-        return true;
-      }
-      for (std::uint32_t x = 0; x < width; ++x) out[x] = static_cast<std::uint8_t>(in[x] + up[x]);
-      return true;
-    case 3: {
-      unsigned a = 0;
-      for (std::uint32_t x = 0; x < width; ++x) {
-        a = static_cast<std::uint8_t>(in[x] + ((a + (up ? up[x] : 0u)) >> 1));
-        out[x] = static_cast<std::uint8_t>(a);
-      }
-      return true;
-    }
-    case 4: {
-      if (!up) return unfilterRow(1, in, nullptr, out, width);  // Paeth of the first row is Sub
-      int a = 0, c = 0;
-      for (std::uint32_t x = 0; x < width; ++x) {
-        const int b = up[x];
-        // Paeth predictor with p = a + b - c: |p - a| = |b - c|, |p - b| = |a - c|, |p - c| = |a + b - 2c|.
-        const int d = a - c, e = b - c;
-        const int pa = std::abs(e), pb = std::abs(d), pc = std::abs(d + e);
-        int predicted = pb <= pc ? b : c;
-        predicted = (pa <= pb && pa <= pc) ? a : predicted;
-        a = static_cast<std::uint8_t>(in[x] + predicted);
-        out[x] = static_cast<std::uint8_t>(a);
-        c = b;
-      }
-      return true;
-    }
-    default:
-      return false;
-  }
 }
 
 }  // namespace
@@ -160,12 +113,8 @@ bool PngGrayDecoder::decode(const std::uint8_t* data, std::size_t size, cv::Mat*
     return false;
 
   cv::Mat image(static_cast<int>(height), static_cast<int>(width), CV_8UC1);
-  for (std::uint32_t y = 0; y < height; ++y) {
-    const std::uint8_t* row = filtered_.data() + y * row_bytes;
-    if (!unfilterRow(row[0], row + 1, y > 0 ? image.ptr<std::uint8_t>(y - 1) : nullptr, image.ptr<std::uint8_t>(y),
-                     width))
-      return false;
-  }
+  if (!unfilterPngGray(filtered_.data(), width, height, image.ptr<std::uint8_t>(0), image.step[0], &unfilter_))
+    return false;
   *gray = image;
   return true;
 #endif

@@ -115,7 +115,7 @@ TEST(PngGray, EveryFilterTypeSizeAndChunkingDecodesAsLibpngDoes) {
   PngGrayDecoder decoder;
   int cases = 0;
   for (const cv::Size size : {cv::Size(1, 1), cv::Size(7, 1), cv::Size(1, 9), cv::Size(5, 3), cv::Size(33, 17),
-                              cv::Size(752, 480)}) {
+                              cv::Size(1, 33), cv::Size(3, 49), cv::Size(40, 50), cv::Size(752, 480)}) {
     cv::Mat noise(size, CV_8UC1), ramp(size, CV_8UC1);
     cv::randu(noise, 0, 256);
     for (int y = 0; y < size.height; ++y)
