@@ -71,6 +71,17 @@ install(FILES ${PROJECT_SOURCE_DIR}/nodelets.xml DESTINATION ${CATKIN_PACKAGE_SH
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/launch ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} OPTIONAL)
 
+# Benchmarks of the adapters' helpers (bench/ros/bench_*.cpp), beside the core's in bench/.
+if(MONO_MSCKF_BUILD_TESTS AND MONO_MSCKF_HAVE_PIPELINE)
+  file(GLOB ADAPTER_BENCHES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/ros/bench_*.cpp)
+  foreach(bench_src ${ADAPTER_BENCHES})
+    get_filename_component(bench_name ${bench_src} NAME_WE)
+    add_executable(${bench_name} ${bench_src})
+    target_link_libraries(${bench_name} mono_msckf_ros_common mono_msckf_test_support)
+    set_target_properties(${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  endforeach()
+endif()
+
 # ROS-free unit tests of the adapters' helpers and of the offline chain (run by ctest with the core
 # tests): every test/ros/test_*.cpp.
 file(GLOB ADAPTER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/ros/test_*.cpp)

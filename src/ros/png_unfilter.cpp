@@ -7,6 +7,14 @@
 #include <emmintrin.h>
 #endif
 
+// The per-step helpers must be inlined into the step loop: a call per step (GCC at -O3 left
+// predict() out of line) breaks the overlap of the two vectors' dependency chains.
+#if defined(__GNUC__)
+#define MONO_MSCKF_INLINE inline __attribute__((always_inline))
+#else
+#define MONO_MSCKF_INLINE inline
+#endif
+
 namespace mono_msckf {
 namespace {
 
@@ -57,6 +65,18 @@ bool unfilterRow(int type, const std::uint8_t* in, const std::uint8_t* up, std::
   }
 }
 
+// Rows first..end-1, each after the one above it.
+bool unfilterRows(const std::uint8_t* filtered, std::uint32_t width, std::uint32_t first, std::uint32_t end,
+                  std::uint8_t* image, std::size_t stride) {
+  const std::size_t row_bytes = std::size_t(width) + 1;
+  for (std::uint32_t y = first; y < end; ++y) {
+    const std::uint8_t* row = filtered + y * row_bytes;
+    if (!unfilterRow(row[0], row + 1, y > 0 ? image + (y - 1) * stride : nullptr, image + y * stride, width))
+      return false;
+  }
+  return true;
+}
+
 #if defined(__SSE2__)
 // 16x16 bytes: row i of src (rows src_stride apart) becomes column i of dst.
 void transpose16x16(const std::uint8_t* src, std::size_t src_stride, std::uint8_t* dst, std::size_t dst_stride) {
@@ -83,14 +103,14 @@ void transpose16x16(const std::uint8_t* src, std::size_t src_stride, std::uint8_
   }
 }
 
-__m128i select(__m128i mask, __m128i if_set, __m128i if_clear) {
+MONO_MSCKF_INLINE __m128i select(__m128i mask, __m128i if_set, __m128i if_clear) {
   return _mm_or_si128(_mm_and_si128(mask, if_set), _mm_andnot_si128(mask, if_clear));
 }
-__m128i absDiff(__m128i x, __m128i y) { return _mm_or_si128(_mm_subs_epu8(x, y), _mm_subs_epu8(y, x)); }
-__m128i lessEqual(__m128i x, __m128i y) { return _mm_cmpeq_epi8(_mm_min_epu8(x, y), x); }
+MONO_MSCKF_INLINE __m128i absDiff(__m128i x, __m128i y) { return _mm_or_si128(_mm_subs_epu8(x, y), _mm_subs_epu8(y, x)); }
+MONO_MSCKF_INLINE __m128i lessEqual(__m128i x, __m128i y) { return _mm_cmpeq_epi8(_mm_min_epu8(x, y), x); }
 
 // The predictor of each lane's filter type, all four computed and the lane's one kept.
-__m128i predict(__m128i a, __m128i b, __m128i c, const __m128i is_type[5]) {
+MONO_MSCKF_INLINE __m128i predict(__m128i a, __m128i b, __m128i c, const __m128i is_type[5]) {
   const __m128i average =
       _mm_sub_epi8(_mm_avg_epu8(a, b), _mm_and_si128(_mm_xor_si128(a, b), _mm_set1_epi8(1)));  // floor
   // Paeth: pa = |b - c|, pb = |a - c|, pc = |(a - c) + (b - c)|, which is pa + pb when a - c and b - c
@@ -174,9 +194,9 @@ bool unfilterBlock(const std::uint8_t* filtered, std::size_t row_bytes, const st
 
 bool unfilterPngGray(const std::uint8_t* filtered, std::uint32_t width, std::uint32_t height, std::uint8_t* image,
                      std::size_t stride, PngUnfilterScratch* scratch) {
-  const std::size_t row_bytes = std::size_t(width) + 1;
   std::uint32_t y = 0;
 #if defined(__SSE2__)
+  const std::size_t row_bytes = std::size_t(width) + 1;
   // Two vectors per step: their dependency chains overlap (measured 0.17 ms a 752x480 frame against
   // 0.23 ms with one vector and 0.20 with four; the row loop 0.90 ms).
   for (; y + 32 <= height; y += 32)
@@ -190,12 +210,12 @@ bool unfilterPngGray(const std::uint8_t* filtered, std::uint32_t width, std::uin
 #else
   (void)scratch;
 #endif
-  for (; y < height; ++y) {
-    const std::uint8_t* row = filtered + y * row_bytes;
-    if (!unfilterRow(row[0], row + 1, y > 0 ? image + (y - 1) * stride : nullptr, image + y * stride, width))
-      return false;
-  }
-  return true;
+  return unfilterRows(filtered, width, y, height, image, stride);
+}
+
+bool unfilterPngGrayRows(const std::uint8_t* filtered, std::uint32_t width, std::uint32_t height, std::uint8_t* image,
+                         std::size_t stride) {
+  return unfilterRows(filtered, width, 0, height, image, stride);
 }
 
 }  // namespace mono_msckf

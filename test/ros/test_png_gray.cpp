@@ -1,7 +1,7 @@
 // PngGrayDecoder (the offline runner's PNG path for ASL folders) against libpng through cv::imdecode:
 // byte-identical images on the real EuRoC frames and on PNGs written here with every filter type,
 // odd sizes and split IDAT chunks; refusal (and the image left alone) for everything it does not
-// decode itself.
+// decode itself. The wavefront unfilter against the row loop on random filtered data.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mono_msckf/ros/png_gray.h"
+#include "mono_msckf/ros/png_unfilter.h"
 #include "support/frontend_test_data.h"
 #include "support/shared_data.h"
 
@@ -106,6 +107,39 @@ TEST(PngGray, RealEurocFramesDecodeAsLibpngDecodesThem) {
     cv::Mat mine;
     ASSERT_TRUE(decoder.decodeFile(f, &mine)) << f;
     ASSERT_TRUE(sameImage(mine, cv::imread(f, cv::IMREAD_GRAYSCALE))) << f;
+  }
+}
+
+// Every row count around the wavefront's blocks of 32 and 16 rows, widths around a vector, an image
+// inside a wider buffer, rows of one filter type and of random ones: the same bytes as the row loop.
+TEST(PngUnfilter, WavefrontGivesTheBytesOfTheRowLoop) {
+  std::mt19937 rng(11);
+  PngUnfilterScratch scratch;
+  int cases = 0;
+  for (const std::uint32_t width : {1u, 2u, 15u, 16u, 17u, 100u, 752u})
+    for (const std::uint32_t height : {1u, 15u, 16u, 17u, 31u, 32u, 33u, 48u, 49u, 64u, 65u, 480u})
+      for (int fixed = 0; fixed <= 5; ++fixed) {  // 0-4: one filter for every row; 5: a random one per row
+        std::vector<std::uint8_t> filtered((width + 1) * std::size_t(height));
+        for (std::uint32_t y = 0; y < height; ++y) {
+          std::uint8_t* row = &filtered[y * (width + 1)];
+          row[0] = static_cast<std::uint8_t>(fixed < 5 ? fixed : rng() % 5);
+          for (std::uint32_t x = 1; x <= width; ++x) row[x] = static_cast<std::uint8_t>(rng());
+        }
+        const std::size_t stride = width + 7;
+        std::vector<std::uint8_t> rows(stride * height, 0xAB), wave(stride * height, 0xAB);
+        ASSERT_TRUE(unfilterPngGrayRows(filtered.data(), width, height, rows.data(), stride));
+        ASSERT_TRUE(unfilterPngGray(filtered.data(), width, height, wave.data(), stride, &scratch));
+        ASSERT_EQ(rows, wave) << width << "x" << height << " filter " << fixed;  // the padding untouched too
+        ++cases;
+      }
+  EXPECT_EQ(cases, 7 * 12 * 6);
+  // A filter type above 4 anywhere (inside a wavefront block or in the rows after them) is refused.
+  for (const std::uint32_t bad_row : {5u, 40u, 70u}) {
+    std::vector<std::uint8_t> filtered(33 * 72, 0);
+    filtered[bad_row * 33] = 5;
+    std::vector<std::uint8_t> image(32 * 72);
+    EXPECT_FALSE(unfilterPngGray(filtered.data(), 32, 72, image.data(), 32, &scratch)) << bad_row;
+    EXPECT_FALSE(unfilterPngGrayRows(filtered.data(), 32, 72, image.data(), 32)) << bad_row;
   }
 }
 

@@ -23,5 +23,8 @@ struct PngUnfilterScratch {
 // is then partly written).
 bool unfilterPngGray(const std::uint8_t* filtered, std::uint32_t width, std::uint32_t height, std::uint8_t* image,
                      std::size_t stride, PngUnfilterScratch* scratch);
+// The same a row at a time on every CPU (the reference of the tests and the benchmark).
+bool unfilterPngGrayRows(const std::uint8_t* filtered, std::uint32_t width, std::uint32_t height, std::uint8_t* image,
+                         std::size_t stride);
 
 }  // namespace mono_msckf
