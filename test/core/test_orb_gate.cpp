@@ -3,6 +3,7 @@
 // order, random 5-30 px shifts). Prints the measured peaks and spreads next to the paper's.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include <opencv2/imgproc.hpp>
@@ -83,6 +84,50 @@ TEST(OrbExtractor, DeterministicPatternAndSameDescriptorForSamePatch) {
   EXPECT_TRUE(a.compute(cv::Point2f(751, 479), &d));
   EXPECT_FALSE(a.compute(cv::Point2f(-3, 10), &d));   // outside
   EXPECT_FALSE(a.compute(cv::Point2f(10, 500), &d));
+}
+
+// The descriptor by its definition, summed pixel by pixel: bit k is set when the box around the
+// first point of pair k (turned by the angle, rounded) sums lower than the box around the second,
+// with the image mirrored at its edges (reflect-101). computeAt must give it bit for bit, at the
+// edges and under any rotation, for every box size.
+TEST(OrbExtractor, DescriptorIsTheBoxComparisonsOfItsDefinition) {
+  cv::Mat img(120, 160, CV_8UC1);
+  cv::randu(img, 0, 256);
+  cv::GaussianBlur(img, img, cv::Size(5, 5), 1.5);  // some ties and near-ties, some structure
+  auto mirrored = [&](int x, int y) {
+    return static_cast<int>(img.at<std::uint8_t>(cv::borderInterpolate(y, img.rows, cv::BORDER_REFLECT_101),
+                                                 cv::borderInterpolate(x, img.cols, cv::BORDER_REFLECT_101)));
+  };
+  int checked = 0;
+  for (const int box : {1, 5, 9}) {
+    OrbExtractor orb(box, false);
+    orb.prepare(img);
+    const int h = box / 2;
+    auto boxSum = [&](int x, int y) {
+      int sum = 0;
+      for (int dy = -h; dy <= h; ++dy)
+        for (int dx = -h; dx <= h; ++dx) sum += mirrored(x + dx, y + dy);
+      return sum;
+    };
+    for (const cv::Point2f px : {cv::Point2f(0, 0), cv::Point2f(159, 119), cv::Point2f(3.4f, 60.6f),
+                                 cv::Point2f(80, 2), cv::Point2f(77.5f, 61.2f)})
+      for (const double angle : {0.0, 0.3, -1.2, 2.9}) {
+        OrbDescriptor d;
+        ASSERT_TRUE(orb.computeAt(px, angle, &d));
+        const float c = static_cast<float>(std::cos(angle)), s = static_cast<float>(std::sin(angle));
+        const int cx = cvRound(px.x), cy = cvRound(px.y);
+        for (int k = 0; k < 256; ++k) {
+          const auto& p = orb.pattern()[static_cast<std::size_t>(k)];
+          const int x1 = cvRound(c * p[0] - s * p[1]), y1 = cvRound(s * p[0] + c * p[1]);
+          const int x2 = cvRound(c * p[2] - s * p[3]), y2 = cvRound(s * p[2] + c * p[3]);
+          const bool bit = boxSum(cx + x1, cy + y1) < boxSum(cx + x2, cy + y2);
+          ASSERT_EQ(bit, ((d[static_cast<std::size_t>(k >> 6)] >> (k & 63)) & 1u) != 0)
+              << "box " << box << " point " << px << " angle " << angle << " bit " << k;
+          ++checked;
+        }
+      }
+  }
+  EXPECT_EQ(checked, 3 * 5 * 4 * 256);
 }
 
 namespace {

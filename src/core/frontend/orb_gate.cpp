@@ -5,6 +5,10 @@
 
 #include <opencv2/imgproc.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace mono_msckf {
 
 const char* toString(GateDecision d) {
@@ -113,6 +117,8 @@ OrbExtractor::OrbExtractor(int box_px, bool steer) : box_half_(box_px / 2), stee
     pattern_.push_back({static_cast<int8_t>(p[0]), static_cast<int8_t>(p[1]), static_cast<int8_t>(p[2]),
                         static_cast<int8_t>(p[3])});
   }
+  for (std::size_t k = 0; k < 256; ++k)
+    for (std::size_t i = 0; i < 4; ++i) pattern_xy_[i][k] = pattern_[k][i];
   disc_half_width_.resize(2 * R + 1);
   for (int dy = -R; dy <= R; ++dy)
     disc_half_width_[dy + R] = static_cast<int>(std::floor(std::sqrt(R * R - dy * dy + 0.25)));
@@ -154,32 +160,59 @@ bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
 bool OrbExtractor::computeAt(const cv::Point2f& px, double angle_rad, OrbDescriptor* d) const {
   if (integral_.empty() || !std::isfinite(angle_rad)) return false;
   if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
-  const bool rotate = angle_rad != 0.0;
   const float c = static_cast<float>(std::cos(angle_rad)), s = static_cast<float>(std::sin(angle_rad));
-  const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
-  // Box sum centred at (cx + x, cy + y): four reads of the integral image (which has one extra
-  // leading row and column).
+  // The box sum centred at offset o from the point: four reads of the integral image (which has one
+  // extra leading row and column).
   const int step = static_cast<int>(integral_.step[0] / sizeof(int));
   const int h = box_half_;
-  const int* base = integral_.ptr<int>(0);
-  const int o00 = (cy - h) * step + (cx - h), o01 = (cy - h) * step + (cx + h + 1);
-  const int o10 = (cy + h + 1) * step + (cx - h), o11 = (cy + h + 1) * step + (cx + h + 1);
-  auto box = [&](int x, int y) {
-    const int* q = base + y * step + x;
-    return q[o11] - q[o01] - q[o10] + q[o00];
-  };
-  d->fill(0);
-  for (int k = 0; k < 256; ++k) {
-    const auto& p = pattern_[static_cast<std::size_t>(k)];
-    int x1 = p[0], y1 = p[1], x2 = p[2], y2 = p[3];
-    if (rotate) {
-      x1 = cvRound(c * p[0] - s * p[1]);
-      y1 = cvRound(s * p[0] + c * p[1]);
-      x2 = cvRound(c * p[2] - s * p[3]);
-      y2 = cvRound(s * p[2] + c * p[3]);
+  const int* centre = integral_.ptr<int>(cvRound(px.y) + pad_) + cvRound(px.x) + pad_;
+  const int* top_left = centre - h * step - h;
+  const int* top_right = centre - h * step + h + 1;
+  const int* bottom_left = centre + (h + 1) * step - h;
+  const int* bottom_right = centre + (h + 1) * step + h + 1;
+  auto box = [&](int o) { return bottom_right[o] - top_right[o] - bottom_left[o] + top_left[o]; };
+  // Offsets of the two test points of each pair from the centre, the pattern turned by the angle
+  // and rounded to the nearest pixel (cvRound: round half to even, as _mm_cvtps_epi32).
+  alignas(16) int first[256], second[256];
+  if (angle_rad == 0.0) {
+    for (int k = 0; k < 256; ++k) {
+      const auto& p = pattern_[static_cast<std::size_t>(k)];
+      first[k] = p[1] * step + p[0];
+      second[k] = p[3] * step + p[2];
     }
-    const bool bit = box(x1, y1) < box(x2, y2);
-    (*d)[static_cast<std::size_t>(k >> 6)] |= static_cast<std::uint64_t>(bit) << (k & 63);
+  } else {
+    const auto& x1 = pattern_xy_[0];
+    const auto& y1 = pattern_xy_[1];
+    const auto& x2 = pattern_xy_[2];
+    const auto& y2 = pattern_xy_[3];
+#if defined(__SSE2__)
+    // The same float products and sums as the scalar branch, four pairs at a time; the offset
+    // y * step + x is exact in float (|offset| < 2^24).
+    const __m128 vc = _mm_set1_ps(c), vs = _mm_set1_ps(s), vstep = _mm_set1_ps(static_cast<float>(step));
+    auto offsets = [&](const float* xs, const float* ys, int k) {
+      const __m128 x = _mm_loadu_ps(xs + k), y = _mm_loadu_ps(ys + k);
+      const __m128 xr = _mm_cvtepi32_ps(_mm_cvtps_epi32(_mm_sub_ps(_mm_mul_ps(vc, x), _mm_mul_ps(vs, y))));
+      const __m128 yr = _mm_cvtepi32_ps(_mm_cvtps_epi32(_mm_add_ps(_mm_mul_ps(vs, x), _mm_mul_ps(vc, y))));
+      return _mm_cvtps_epi32(_mm_add_ps(_mm_mul_ps(yr, vstep), xr));
+    };
+    for (int k = 0; k < 256; k += 4) {
+      _mm_store_si128(reinterpret_cast<__m128i*>(first + k), offsets(x1.data(), y1.data(), k));
+      _mm_store_si128(reinterpret_cast<__m128i*>(second + k), offsets(x2.data(), y2.data(), k));
+    }
+#else
+    for (int k = 0; k < 256; ++k) {
+      first[k] = cvRound(s * x1[k] + c * y1[k]) * step + cvRound(c * x1[k] - s * y1[k]);
+      second[k] = cvRound(s * x2[k] + c * y2[k]) * step + cvRound(c * x2[k] - s * y2[k]);
+    }
+#endif
+  }
+  for (std::size_t w = 0; w < 4; ++w) {
+    std::uint64_t word = 0;
+    for (int j = 0; j < 64; ++j) {
+      const int k = static_cast<int>(w) * 64 + j;
+      word |= static_cast<std::uint64_t>(box(first[k]) < box(second[k])) << j;
+    }
+    (*d)[w] = word;
   }
   return true;
 }

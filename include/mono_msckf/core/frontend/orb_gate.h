@@ -98,9 +98,15 @@ class OrbExtractor {
   int box_half_;
   bool steer_;
   std::vector<std::array<int8_t, 4>> pattern_;
+  // The pattern by coordinate (x1 of every pair, then y1, x2, y2), for turning four pairs at once.
+  std::array<std::array<float, 256>, 4> pattern_xy_;
   std::vector<int> disc_half_width_;  // per row dy in [-R, R]: max |dx| inside the disc
   cv::Mat padded_;                    // raw image with a border, for the orientation
-  cv::Mat integral_;                  // integral image of padded_ (CV_32S), for the box sums
+  // Integral image of padded_ (CV_32S), for the box sums. A box filter of the whole padded image
+  // would let each test read 2 sums instead of 8, but costs more than it saves: a frame's ~150
+  // descriptors read ~77,000 boxes, the image has ~410,000 pixels (callgrind: boxFilter 11x the
+  // instructions of the integral).
+  cv::Mat integral_;
   int pad_ = 0;
   cv::Size size_;
 };
