@@ -197,8 +197,8 @@ bool unfilterPngGray(const std::uint8_t* filtered, std::uint32_t width, std::uin
   std::uint32_t y = 0;
 #if defined(__SSE2__)
   const std::size_t row_bytes = std::size_t(width) + 1;
-  // Two vectors per step: their dependency chains overlap (measured 0.17 ms a 752x480 frame against
-  // 0.23 ms with one vector and 0.20 with four; the row loop 0.90 ms).
+  // Two vectors per step: their dependency chains overlap (one 752x480 render frame decoded over and
+  // over: 0.17 ms with two vectors, 0.23 ms with one, 0.20 ms with four; the row loop 0.90 ms).
   for (; y + 32 <= height; y += 32)
     if (!unfilterBlock<2>(filtered + y * row_bytes, row_bytes, y > 0 ? image + (y - 1) * stride : nullptr, width,
                           image + y * stride, stride, scratch))
