@@ -1,5 +1,5 @@
 // Front-end per-stage timings on the real EuRoC frames (752x480): median and p95 per frame for
-// 150 and 300 features. Two sequences:
+// 150 and 300 features, with and without the anchor refinement (track (KLT) includes it). Two sequences:
 //  * real: the 95 real frames of V1_01_easy with the real gyro (a static scene: after the first frame
 //    detection rarely runs, the common case of a slowly moving camera);
 //  * moving: the same real frames, each warped by a camera rotation that turns 3 deg/frame about a
@@ -43,10 +43,10 @@ struct Series {
   }
 };
 
-void printRow(const char* seq, int n, const Series& s) {
+void printRow(const char* seq, int n, bool anchor, const Series& s) {
   auto q = [](const std::vector<double>& v, double p) { return test::percentile(v, p); };
-  std::printf("| %-6s | %3d | %5.1f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f |\n",
-              seq, n, q(s.features, 0.5), q(s.detect, 0.5), q(s.detect, 0.95), q(s.track, 0.5), q(s.track, 0.95),
+  std::printf("| %-6s | %3d | %-6s | %5.1f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f | %5.2f / %5.2f |\n",
+              seq, n, anchor ? "on" : "off", q(s.features, 0.5), q(s.detect, 0.5), q(s.detect, 0.95), q(s.track, 0.5), q(s.track, 0.95),
               q(s.ransac, 0.5), q(s.ransac, 0.95), q(s.orb, 0.5), q(s.orb, 0.95), q(s.total, 0.5), q(s.total, 0.95),
               q(s.cpu, 0.5), q(s.cpu, 0.95));
 }
@@ -84,43 +84,46 @@ int main(int argc, char** argv) {
 
   std::printf("front-end per-frame timings, ms (median / p95), %d passes, 752x480, OpenCV threads %d\n\n", passes,
               cv::getNumThreads());
-  std::printf("| seq    | max | feats | detect        | track (KLT)   | RANSAC        | ORB gate      | total (wall)  | total (CPU)   |\n");
-  std::printf("|--------|-----|-------|---------------|---------------|---------------|---------------|---------------|---------------|\n");
+  std::printf("| seq    | max | anchor | feats | detect        | track (KLT)   | RANSAC        | ORB gate      | total (wall)  | total (CPU)   |\n");
+  std::printf("|--------|-----|--------|-------|---------------|---------------|---------------|---------------|---------------|---------------|\n");
   for (int nfeat : {150, 300}) {
-    FrontendOptions opt;
-    opt.detector.max_features = nfeat;
-    Series real, mov;
-    for (int p = 0; p < passes; ++p) {
-      Frontend fe(cam, calib.extrinsics, opt);
-      std::size_t next = 0;
-      for (std::size_t k = 0; k < frames.images.size(); ++k) {
-        while (next < imu.size() && imu[next].t_s <= frames.t_s[k] + 0.01) fe.addImu(imu[next++]);
-        FeatureFrame out;
-        std::string w;
-        const double c0 = threadCpuMs();
-        if (fe.process(frames.images[k], frames.t_s[k], &out, &w) && k > 0) real.add(out, threadCpuMs() - c0);
-      }
-      Frontend fm(cam, calib.extrinsics, opt);
-      const double t0 = 1000.0;
-      for (int k = 0; k < n_moving; ++k) {
-        // Gyro over [t_{k-1}, t_k]: the rate that produced frame k from frame k-1.
-        if (k > 0) {
-          for (int i = 0; i <= 10; ++i) {
-            ImuSample s;
-            s.t_s = t0 + (k - 1) * dt + i * 0.005;
-            if (k > 1 && i == 0) continue;  // shared with the previous interval
-            s.gyro_rad_s = R_b_c * omega_c[static_cast<std::size_t>(k - 1)];
-            fm.addImu(s);
-          }
+    for (bool anchor : {false, true}) {
+      FrontendOptions opt;
+      opt.detector.max_features = nfeat;
+      opt.anchor.enabled = anchor;
+      Series real, mov;
+      for (int p = 0; p < passes; ++p) {
+        Frontend fe(cam, calib.extrinsics, opt);
+        std::size_t next = 0;
+        for (std::size_t k = 0; k < frames.images.size(); ++k) {
+          while (next < imu.size() && imu[next].t_s <= frames.t_s[k] + 0.01) fe.addImu(imu[next++]);
+          FeatureFrame out;
+          std::string w;
+          const double c0 = threadCpuMs();
+          if (fe.process(frames.images[k], frames.t_s[k], &out, &w) && k > 0) real.add(out, threadCpuMs() - c0);
         }
-        FeatureFrame out;
-        std::string w;
-        const double c0 = threadCpuMs();
-        if (fm.process(moving[static_cast<std::size_t>(k)], t0 + k * dt, &out, &w) && k > 0) mov.add(out, threadCpuMs() - c0);
+        Frontend fm(cam, calib.extrinsics, opt);
+        const double t0 = 1000.0;
+        for (int k = 0; k < n_moving; ++k) {
+          // Gyro over [t_{k-1}, t_k]: the rate that produced frame k from frame k-1.
+          if (k > 0) {
+            for (int i = 0; i <= 10; ++i) {
+              ImuSample s;
+              s.t_s = t0 + (k - 1) * dt + i * 0.005;
+              if (k > 1 && i == 0) continue;  // shared with the previous interval
+              s.gyro_rad_s = R_b_c * omega_c[static_cast<std::size_t>(k - 1)];
+              fm.addImu(s);
+            }
+          }
+          FeatureFrame out;
+          std::string w;
+          const double c0 = threadCpuMs();
+          if (fm.process(moving[static_cast<std::size_t>(k)], t0 + k * dt, &out, &w) && k > 0) mov.add(out, threadCpuMs() - c0);
+        }
       }
+      printRow("real", nfeat, anchor, real);
+      printRow("moving", nfeat, anchor, mov);
     }
-    printRow("real", nfeat, real);
-    printRow("moving", nfeat, mov);
   }
   std::printf("\ntargets: total <= 6 ms median at 150 features, ORB gate <= 0.5 ms. 'total (CPU)' is the CPU time of\n"
               "the calling thread (equal to the work done when OpenCV runs on one thread, argument 2 = 1).\n");

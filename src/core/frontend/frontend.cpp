@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -46,6 +47,7 @@ const OptionList<FrontendOptions>& frontendOptionList() {
     OptionList<O> l;
     l.nest("detector/", &O::detector, detectorOptionList())
         .nest("klt/", &O::klt, kltOptionList())
+        .nest("anchor/", &O::anchor, anchorOptionList())
         .nest("ransac/", &O::ransac, ransacOptionList())
         .nest("orb_gate/", &O::orb_gate, orbGateOptionList())
         .addEnum<Eq>("equalization", &O::equalization,
@@ -90,6 +92,7 @@ Frontend::Frontend(const CameraModel& camera, const Extrinsics& camera_to_body, 
       options_(options),
       detector_(options.detector),
       tracker_(options.klt),
+      refiner_(options.anchor),
       orb_(options.orb_gate.box_px, options.orb_gate.orientation == OrbOrientation::kIntensityCentroid),
       imu_(4000) {}
 
@@ -255,6 +258,13 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
   if (have_rotation) predictWithRotation(camera_, R_cprev_ccur, prev_px, &predicted);
   std::vector<unsigned char> ok;
   tracker_.track(prev_pyramid_, cur_pyramid_, gray_.size(), prev_px, have_rotation ? &predicted : nullptr, &cur_px, &ok);
+  if (options_.anchor.enabled) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!ok[i]) continue;
+      const AnchorRefiner::Result r = refiner_.refine(gray_, cur_px[i], &tracks_[i].anchor, &cur_px[i]);
+      tracks_[i].reanchor = r != AnchorRefiner::Result::kRefined;
+    }
+  }
 
   // Survivors of KLT with a valid undistortion.
   std::vector<std::size_t> alive;
@@ -291,7 +301,7 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
   kept.reserve(alive.size());
   double max_disp = -1.0;
   for (std::size_t k = 0; k < alive.size(); ++k) {
-    Track t = tracks_[alive[k]];
+    Track t = std::move(tracks_[alive[k]]);
     DebugTrack d;
     d.id = t.id;
     d.prev_px = t.px;
@@ -330,7 +340,9 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
     t.uv_norm = x_cur[k];
     ++t.length;
     t.gate = gate;
-    kept.push_back(t);
+    if (options_.anchor.enabled && t.reanchor) refiner_.anchor(gray_, t.px, &t.anchor);
+    t.reanchor = false;
+    kept.push_back(std::move(t));
   }
   tracks_.swap(kept);
   out->num_tracked = static_cast<int>(tracks_.size());
@@ -364,13 +376,14 @@ void Frontend::addNewFeatures(FeatureFrame* out) {
   sw = StopWatch();
   for (auto& t : fresh) {
     if (options_.orb_gate.enabled) t.has_descriptor = orb_.compute(t.px, &t.descriptor);
+    if (options_.anchor.enabled) refiner_.anchor(gray_, t.px, &t.anchor);
     t.id = next_id_++;
     DebugTrack d;
     d.id = t.id;
     d.prev_px = d.cur_px = t.px;
     d.status = DebugTrack::Status::kNew;
     debug_.tracks.push_back(d);
-    tracks_.push_back(t);
+    tracks_.push_back(std::move(t));
   }
   out->timings.orb_gate_ms += sw.ms();
 }

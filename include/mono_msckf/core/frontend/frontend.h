@@ -1,6 +1,7 @@
 // The visual front-end: one gray image in, one FeatureFrame out (paper section 5 and Figure 4).
 // Per frame: input checks -> gyro rotation since the last frame -> seeded pyramidal KLT with
-// forward-backward check -> RANSAC -> ORB-distance gate -> grid refill with Shi-Tomasi corners.
+// forward-backward check -> affine refinement against each track's first patch -> RANSAC ->
+// ORB-distance gate -> grid refill with Shi-Tomasi corners.
 // ROS-free; the image-processor nodelet and the offline runner both wrap it. Not thread-safe: call
 // addImu() and process() from one thread (or guard them together).
 #pragma once
@@ -14,6 +15,7 @@
 
 #include "mono_msckf/core/camera/camera_model.h"
 #include "mono_msckf/core/types/extrinsics.h"
+#include "mono_msckf/core/frontend/anchor_refiner.h"
 #include "mono_msckf/core/frontend/detector.h"
 #include "mono_msckf/core/types/feature_frame.h"
 #include "mono_msckf/core/frontend/orb_gate.h"
@@ -26,6 +28,7 @@ namespace mono_msckf {
 struct FrontendOptions {
   DetectorOptions detector;
   KltOptions klt;
+  AnchorOptions anchor;
   RansacOptions ransac;
   OrbGateOptions orb_gate;
   enum class Equalization { kNone, kHistogram, kClahe };
@@ -103,6 +106,8 @@ class Frontend {
     bool has_descriptor = false;
     GateResult gate = GateResult::kNew;
     double orb_angle_rad = 0.0;  // pattern angle of `descriptor` (OrbOrientation::kGyro)
+    AnchorPatch anchor;
+    bool reanchor = false;  // take a new anchor at the current frame
   };
 
   bool checkInput(const cv::Mat& image, double t_s, cv::Mat* gray, std::string* warning);
@@ -116,6 +121,7 @@ class Frontend {
   FrontendOptions options_;
   GridDetector detector_;
   KltTracker tracker_;
+  AnchorRefiner refiner_;
   OrbExtractor orb_;
   ImuBuffer imu_;
   Vec3 gyro_bias_ = Vec3::Zero();
