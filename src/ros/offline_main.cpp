@@ -5,11 +5,14 @@
 //
 // Usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--set KEY=VALUE]... [--image-topic T]
 //                [--imu-topic T] [--no-asl-calibration] [--max-frames N] [--start-s S] [--serial] [--quiet]
+//                [--features-out CSV]
 //        offline --print-parameters markdown|yaml   (every option with its default: docs/parameters.md)
 // The front-end of a frame runs beside the back-end of the previous ones (two threads, as the
 // nodelets); --serial runs them one after the other (the same results, for timing comparisons).
 // --start-s S skips the first S seconds of the input (images and IMU), as if the recording had
 // started there: a flying start when the sequence is in motion by then.
+// --features-out CSV writes every feature observation the front-end output (image stamp, track id,
+// raw pixel, track length): scripts/track_accuracy measures them against a render's geometry.
 // The summary goes to stdout; its last line is REALTIME_FACTOR=<value>. Exit code: 0 ok, 1 invalid
 // configuration or input (an input that cannot be read to its end: the trajectory up to
 // there is still written), 2 usage, 3 no pose at all.
@@ -21,8 +24,10 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -58,6 +63,7 @@ struct Args {
   long max_frames = -1;
   double start_s = 0.0;
   bool serial = false;
+  std::string features_out;  // CSV of every front-end observation; empty: none
 };
 
 int usage(const char* msg) {
@@ -65,7 +71,7 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--set KEY=VALUE]...\n"
                "               [--image-topic T] [--imu-topic T] [--no-asl-calibration] [--max-frames N]\n"
-               "               [--start-s S] [--serial] [--quiet]\n"
+               "               [--start-s S] [--serial] [--quiet] [--features-out CSV]\n"
                "       offline --print-parameters markdown|yaml\n"
                "  --set estimator/max_clones=30 overrides one key of the config (repeatable);\n"
                "  --print-parameters prints every option with its default, unit and check.\n"
@@ -116,6 +122,7 @@ bool parseArgs(int argc, char** argv, Args* a, int* rc) {
       a->serial = true;
       continue;
     }
+    if (k == "--features-out" && value(&a->features_out)) continue;
     if (k == "--no-asl-calibration") {
       a->asl_calibration = false;
       continue;
@@ -306,6 +313,11 @@ class OfflineRun {
     if (!traj_.open(args_.out, &error) || !timing_.open(args_.out + "/timing.csv", &error) ||
         !inits_.open(args_.out, &error))
       return fail(error);
+    if (!args_.features_out.empty()) {
+      features_out_.reset(std::fopen(args_.features_out.c_str(), "w"));
+      if (!features_out_) return fail("cannot write --features-out " + args_.features_out + ": " + std::strerror(errno));
+      std::fprintf(features_out_.get(), "# image_t_s,track_id,u_px,v_px,track_length\n");
+    }
     frontend_ = makeFrontend(cfg_);
     estimator_ = makeEstimator(cfg_);
     intake_.configure(reader_->imu().size() + 1, TimeGuardOptions(), cfg_.imu_rate_hz);
@@ -447,6 +459,13 @@ class OfflineRun {
     ++warnings_printed_;
   }
 
+  // One line per observation; the stamp is the image's own (before timeshift_cam_imu).
+  void writeFeatures(double image_t_s, const FeatureFrame& frame) {
+    for (const auto& f : frame.features)
+      std::fprintf(features_out_.get(), "%.9f,%llu,%.4f,%.4f,%d\n", image_t_s, static_cast<unsigned long long>(f.id),
+                   f.px.x(), f.px.y(), f.track_length);
+  }
+
   void feedFrontendImuUpTo(double t) {
     // The front-end integrates the gyro between its frame times only: IMU up to t and one after.
     while (next_imu_fe_ < imu_.size() && imu_[next_imu_fe_].t_s <= t) frontend_->addImu(imu_[next_imu_fe_++]);
@@ -509,6 +528,7 @@ class OfflineRun {
     job->have_frame = frontend_->process(item.gray, t, &job->frame, &warning);
     job->ft.frontend_ms = msSince(t0);
     if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
+    if (job->have_frame && features_out_) writeFeatures(item.t_s, job->frame);
     if (job->have_frame) {
       job->ft.fe = job->frame.timings;
       job->ft.features = static_cast<int>(job->frame.features.size());
@@ -611,6 +631,10 @@ class OfflineRun {
   std::unique_ptr<Estimator> estimator_;
   TrajectoryWriter traj_;
   TimingWriter timing_;
+  struct FileCloser {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  std::unique_ptr<std::FILE, FileCloser> features_out_;  // --features-out
   InitializationWriter inits_;
   double start_stamp_ = -1e300;
   bool started_ = false;
