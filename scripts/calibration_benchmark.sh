@@ -9,7 +9,7 @@
 # Prints one row per run (ATE, the intrinsics error against the truth in simulation.json, the
 # back-end median) and the means.
 #   scripts/calibration_benchmark.sh RENDER_DIR OUT_DIR [CONFIG]
-# MOTIONS and SEEDS (environment) narrow the set, DURATION (s, default 60) sets the flight length. Renders already in RENDER_DIR (<motion>_s<seed>_exact, <motion>_s<seed>_calib) are reused.
+# MOTIONS and SEEDS (environment) narrow the set, DURATION (s, default 60) sets the flight length. Renders already in RENDER_DIR (<motion>_s<seed>_exact, <motion>_s<seed>_calib) are reused; the <motion>_s<seed>_true folders of links are made there.
 set -uo pipefail
 ROOT="$(cd "$(dirname "$(readlink -f "${BASH_SOURCE[0]}")")/.." && pwd)"
 R=${1:?render dir}; OUT=${2:?out dir}; CFG=${3:-$ROOT/config/euroc.yaml}
