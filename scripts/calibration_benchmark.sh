@@ -33,7 +33,7 @@ for m in ${MOTIONS:-V1_02_medium V1_03_difficult MH_04_difficult V2_01_easy}; do
     ln -sfn "$c/simulation.json" "$d/simulation.json"
     cp "$c/mav0/cam0/sensor_true.yaml" "$d/mav0/cam0/sensor.yaml"
   fi
-  [ -f "$d/simulation.json" ] || "$ROOT/scripts/simulate" --trajectory "$ROOT/../shared/data/euroc_groundtruth/$m.csv" \
+  [ -f "$d/simulation.json" ] || "$ROOT/scripts/simulate" --trajectory "${MONO_MSCKF_SHARED_DATA_DIR:-$ROOT/../shared/data}/euroc_groundtruth/$m.csv" \
       --duration "${DURATION:-60}" --still 3 --seed "$s" "${extra[@]}" --no-bag --no-progress --out "$d" > "$d.simulate.log" 2>&1 \
       || { echo "render failed: $d (see $d.simulate.log)" >&2; continue; }
   for intr in estimated fixed; do

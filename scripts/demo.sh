@@ -22,7 +22,7 @@ while [ $# -gt 0 ]; do
   shift
 done
 if [ -z "$traj" ]; then
-  traj="$(readlink -f "$MONO_MSCKF_ROOT/../shared/data/euroc_groundtruth/V2_01_easy.csv" 2>/dev/null || true)"
+  traj="$(readlink -f "${MONO_MSCKF_SHARED_DATA_DIR:-$MONO_MSCKF_ROOT/../shared/data}/euroc_groundtruth/V2_01_easy.csv" 2>/dev/null || true)"
   [ -f "$traj" ] || traj=figure8
 fi
 

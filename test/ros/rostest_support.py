@@ -23,7 +23,9 @@ SIM_SEED = 1
 
 
 def shared_data_dir():
-    return os.path.realpath(os.path.join(ROOT, "..", "shared", "data"))
+    """$MONO_MSCKF_SHARED_DATA_DIR when set (as for the gtests and pytest), else ../shared/data."""
+    return os.path.realpath(os.environ.get("MONO_MSCKF_SHARED_DATA_DIR",
+                                           os.path.join(ROOT, "..", "shared", "data")))
 
 
 def without_preload():

@@ -9,9 +9,9 @@ import re
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_tool
+from conftest import SHARED, run_tool
 
-GT = os.path.join(ROOT, "..", "shared", "data", "euroc_groundtruth", "V2_01_easy.csv")
+GT = os.path.join(SHARED, "euroc_groundtruth", "V2_01_easy.csv")
 
 
 @pytest.fixture(scope="module")
