@@ -17,6 +17,7 @@
 #include "mono_msckf/core/filter/health_monitor.h"
 #include "mono_msckf/core/filter/landmark_update.h"
 #include "mono_msckf/core/filter/measurement.h"
+#include "mono_msckf/core/filter/pixel_noise.h"
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/update.h"
 #include "mono_msckf/core/filter/window.h"
@@ -50,7 +51,6 @@ constexpr std::size_t kMaxOutputs = 50;
 DynamicInitOptions dynamicInitOptions(const EstimatorOptions& o) {
   DynamicInitOptions d = o.dynamic_init;
   d.focal_px = o.focal_length_px;
-  d.pixel_noise_px = o.pixel_noise_std_px;
   d.imu_noise = o.propagator.noise;
   d.gravity_norm_m_s2 = o.propagator.gravity_in_w.norm();
   return d;
@@ -66,15 +66,17 @@ struct Estimator::Impl {
         dynamic(dynamicInitOptions(o), o.extrinsics),
         features(o.max_map_features),
         chi2(0.95, 4 * o.window.max_clones + 8),
+        noise(o.pixel_noise, std::pow(o.pixelToNormalized(o.pixel_noise_std_px), 2), o.focal_length_px),
         monitor(o.health_monitor),
         pending(o.max_pending_frames, o.max_frame_imu_wait_s) {
     tri = o.triangulation;
     tri.focal_px = o.focal_length_px;
-    upd.sigma2 = std::pow(o.pixelToNormalized(o.pixel_noise_std_px), 2);
     resetState();
   }
 
   void resetState() {
+    noise.reset();  // a new start begins at the configured noise again
+    upd.sigma2 = noise.sigma2();
     imu.clear();
     init.reset();
     features.clear();
@@ -167,6 +169,7 @@ struct Estimator::Impl {
     if (initialized && state.P.rows() >= 15) out->P_imu = state.P.topLeftCorner<15, 15>();
     else out->P_imu.setZero();
     out->clones = static_cast<int>(state.clones.size());
+    out->pixel_noise_px = noise.sigmaPx();
   }
 
   bool processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
@@ -214,6 +217,7 @@ struct Estimator::Impl {
   FeatureMap features;
   Chi2Table chi2;
   TriangulationOptions tri;
+  PixelNoiseAdapter noise;     // upd.sigma2 follows it frame by frame (filter/pixel_noise.h)
   UpdateOptions upd;
   HealthMonitor monitor;
   FilterState state;
@@ -417,7 +421,9 @@ void Estimator::Impl::addLandmarkObservations(std::vector<ProjectedFeature>* acc
       ++out->gate_tested;
       // Capped at the gate: an MSCKF feature's outlier observation fails its triangulation before
       // any gate, a landmark's reaches it, and one 20 px outlier would dominate the window's NIS.
-      out->gate_nis += std::min(pf.gamma, opt.chi2_multiplier * chi2(2));
+      const double cap = opt.chi2_multiplier * chi2(2);
+      noise.addFeature(pf.gamma, 2, upd.sigma2, cap);
+      out->gate_nis += std::min(pf.gamma, cap);
       out->gate_dof += static_cast<int>(pf.r.size());
     }
     if (ok) {
@@ -487,9 +493,13 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
           const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf, may_persist ? &init : nullptr);
           const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
           if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
+            // Pass or fail: a noise too small shows in the features it makes the gate refuse.
+            const int rows = static_cast<int>(pf.r.size());
+            const double gate = opt.chi2_multiplier * chi2(rows);
+            noise.addFeature(pf.gamma, rows, upd.sigma2, gate);
             ++out->gate_tested;
-            out->gate_nis += pf.gamma;
-            out->gate_dof += static_cast<int>(pf.r.size());
+            out->gate_nis += std::min(pf.gamma, kFeatureNisCapTimesGate * gate);
+            out->gate_dof += rows;
           }
           if (pass) {
             accepted.push_back(pf);
@@ -535,6 +545,8 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
   const auto t_up = Clock::now();
   UpdateStats stats;
   if (!accepted.empty()) ekfUpdate(accepted, upd, &state, &stats);
+  noise.update();  // this frame's features set the next frame's noise
+  upd.sigma2 = noise.sigma2();
   removeLandmarks(drop, &state);
   out->slam_dropped += static_cast<int>(drop.size());
   out->slam_features = static_cast<int>(state.landmarks.size());

@@ -54,7 +54,9 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
         .add("max_time_offset_s", &O::max_time_offset_s, positive<double>(), "s",
              "|t_d| beyond is implausible: reset to 0 with a warning");
     // Measurement model
-    l.add("pixel_noise_std_px", &O::pixel_noise_std_px, positive<double>(), "px", "std of one image coordinate")
+    l.add("pixel_noise_std_px", &O::pixel_noise_std_px, positive<double>(), "px",
+          "std of one image coordinate (with pixel_noise_adaptive: the least noise used, raised while the features' NIS says so)")
+        .nest("pixel_noise_", &O::pixel_noise, pixelNoiseOptionList())
         .add("chi2_multiplier", &O::chi2_multiplier, positive<double>(), "",
              "feature gate: r' S^-1 r < multiplier x chi2_0.95(dof)")
         .add("use_fej", &O::use_fej, any<bool>(), "",

@@ -394,6 +394,8 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
     stat.add("NIS per dof (window)", last_output_.health_stats.nis_per_dof);
   }
   stat.add("position std m", have_output_ ? last_output_.health_stats.pos_std_m : 0.0);
+  stat.add("image noise px (in use)",
+           have_output_ ? last_output_.pixel_noise_px : config_.estimator.pixel_noise_std_px);
   // The camera-IMU time offset in force: configured timeshift + online estimate (t_imu = t_cam + shift).
   stat.add("timeshift_cam_imu ms (config + estimate)",
            1e3 * (config_.timeshift_cam_imu_s + (have_output_ ? last_output_.time_offset_s : 0.0)));

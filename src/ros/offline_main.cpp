@@ -420,6 +420,10 @@ class OfflineRun {
                   k[0], k[1], k[2], k[3], sd[0], sd[1], sd[2], sd[3], k[4], k[5], k[6], k[7], sd[4], sd[5], sd[6], sd[7],
                   last_initialized_.intrinsics_resets);
     }
+    if (init_t_ >= 0.0)
+      std::printf("image noise: %.3f px per coordinate in use at the end (configured %.3f px, %s)\n",
+                  last_initialized_.pixel_noise_px, cfg_.estimator.pixel_noise_std_px,
+                  cfg_.estimator.pixel_noise.adaptive ? "raised online while the feature NIS asks" : "fixed");
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f (EKF kernels %s)\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95),

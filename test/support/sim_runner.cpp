@@ -19,6 +19,7 @@ EstimatorOptions defaultSimEstimatorOptions(const FeatureSimOptions& so) {
     eo.focal_length_px = 0.5 * (so.camera_nominal.fx() + so.camera_nominal.fy());
   }
   eo.pixel_noise_std_px = so.pixel_noise_px;
+  eo.dynamic_init.pixel_noise_px = so.pixel_noise_px;
   eo.static_init.bg_std_rad_s = so.bg_init_std_rad_s;
   eo.static_init.ba_std_m_s2 = so.ba_init_std_m_s2;
   return eo;
@@ -96,6 +97,7 @@ SimRunResult runEstimatorOnSim(const SimData& d, const EstimatorOptions& eo_in, 
     res.final_time_offset_s = out.time_offset_s;
     res.final_time_offset_std_s = out.time_offset_std_s;
     res.time_offset_s.push_back(out.time_offset_s);
+    res.pixel_noise_px.push_back(out.pixel_noise_px);
     res.time_offset_resets = out.time_offset_resets;
     res.final_camera_parameters = out.camera_parameters;
     res.final_camera_parameters_std = out.camera_parameters_std;

@@ -30,6 +30,7 @@ struct SimRunResult {
   double final_time_offset_s = 0.0, final_time_offset_std_s = 0.0;   // t_d estimate at the end
   std::vector<double> time_offset_s;                                   // per frame
   int time_offset_resets = 0;                                          // implausible t_d reset
+  std::vector<double> pixel_noise_px;                                  // image noise in use, per frame
   Eigen::Matrix<double, 8, 1> final_camera_parameters = Eigen::Matrix<double, 8, 1>::Zero();  // at the end
   Eigen::Matrix<double, 8, 1> final_camera_parameters_std = Eigen::Matrix<double, 8, 1>::Zero();
   int intrinsics_resets = 0;

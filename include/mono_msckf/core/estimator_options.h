@@ -10,6 +10,7 @@
 #include "mono_msckf/core/config/option_list.h"
 #include "mono_msckf/core/filter/health.h"
 #include "mono_msckf/core/filter/health_monitor.h"
+#include "mono_msckf/core/filter/pixel_noise.h"
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/window.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
@@ -63,7 +64,11 @@ struct EstimatorOptions {
 
   // --- Measurement model ------------------------------------------------------------------------
   double focal_length_px = 460.0;               // converts pixel figures to normalized coordinates
-  double pixel_noise_std_px = 1.0;              // std of one image coordinate
+  double pixel_noise_std_px = 0.5;              // std of one image coordinate; with pixel_noise.adaptive
+                                                //   the least noise used (filter/pixel_noise.h).
+                                                //   Renders, 60 s, 12 runs: 1.0 px 0.0085 m, 0.5 px
+                                                //   0.0071 m; below ~0.3 px blurred renders lose track
+  PixelNoiseOptions pixel_noise;                // raised at the start if the first features' NIS asks
   double chi2_multiplier = 1.0;                 // gate: r' S^-1 r < multiplier * chi2_0.95(dof)
   bool use_fej = true;                          // first-estimate Jacobians (propagation + clones): keeps yaw
                                                 //   unobservable (test_estimator_nees; README)
@@ -91,9 +96,9 @@ struct EstimatorOptions {
   // --- Static initialization (paper Algorithm 1) ------------------------------------------------
   StaticInitOptions static_init;                // still-scene test and the initial covariance (init/static_init.h)
   InitMode init_mode = InitMode::kAuto;
-  DynamicInitOptions dynamic_init;              // its focal_px, pixel_noise_px, imu_noise and
-                                                //   gravity_norm_m_s2 are overwritten from the
-                                                //   options above (one source for each)
+  DynamicInitOptions dynamic_init;              // its focal_px, imu_noise and gravity_norm_m_s2
+                                                //   are overwritten from the options above (one
+                                                //   source for each); its pixel_noise_px is its own
   double dynamic_retry_s = 0.5;                 // data time between two dynamic attempts (~0.5 s
                                                 //   of CPU each: not every frame)
   double waiting_log_period_s = 2.0;            // throttle of the "waiting for still scene" message

@@ -48,6 +48,9 @@ const OptionList<DynamicInitOptions>& dynamicInitOptionList() {
         .add("min_landmarks", &O::min_landmarks, atLeast(8), "count", "points triangulated in the window at least")
         .add("ransac_threshold_px", &O::ransac_threshold_px, positive<double>(), "px",
              "essential-matrix RANSAC inlier threshold (~3 pixel sigmas)")
+        .add("pixel_noise_px", &O::pixel_noise_px, positive<double>(), "px",
+             "observation std of the window optimization (its own: its covariance seeds the filter, and the "
+             "start-from-motion figures were measured with 1 px)")
         .add("max_reproj_rms_px", &O::max_reproj_rms_px, positive<double>(), "px",
              "rms reprojection error of the window after optimization at most")
         .add("gravity_norm_tolerance_m_s2", &O::gravity_norm_tolerance_m_s2, positive<double>(), "m/s^2",

@@ -25,13 +25,21 @@
 
 namespace mono_msckf {
 
+// An MSCKF feature's r' S^-1 r counts at most this times its gate threshold in the NIS evidence.
+// A divergence fails most features, each then counts ~4 per row,
+// well past max_nis_per_dof; a bad track among hundreds of good ones cannot. Uncapped, the heavy tail
+// of real track errors (a few tracks 10-30x the noise) reset filters that were still good to 4-5 mm
+// whenever the noise was configured below ~0.25 px on the renders.
+constexpr double kFeatureNisCapTimesGate = 3.0;
+
 struct HealthMonitorOptions {
   bool enabled = true;
   double window_s = 1.0;                  // sliding window of the gate and NIS statistics [s]
   int min_gate_features = 30;             // gate-tested features in the window for the two thresholds
                                           //   below as given (see thresholdScale())
   double max_gate_reject_fraction = 0.4;  // rejected by the gate / gate-tested, over the window
-  double max_nis_per_dof = 1.5;           // sum r' S^-1 r / sum rows of the gate-tested features
+  double max_nis_per_dof = 1.5;           // sum r' S^-1 r / sum rows of the gate-tested features, each
+                                          //   r' S^-1 r capped (kFeatureNisCapTimesGate; a landmark's at 1x)
   double pos_growth_window_s = 2.0;       // window of the position std growth [s]
   double max_pos_std_growth_m_s = 0.1;    // growth of sqrt(trace P_pos) per second over it [m/s]
   double release_fraction = 0.5;          // a failing check recovers below healthy value + this x

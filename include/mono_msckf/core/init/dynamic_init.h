@@ -73,8 +73,8 @@ struct DynamicInitOptions {
   // Every bad value, one per line, each naming its key; empty when valid.
   std::string validate() const;
 };
-// Keys (under estimator/dynamic_) and checks of every field but the four the estimator fills from
-// its own options (focal_px, pixel_noise_px, imu_noise, gravity_norm_m_s2).
+// Keys (under estimator/dynamic_) and checks of every field but the three the estimator fills from
+// its own options (focal_px, imu_noise, gravity_norm_m_s2).
 const OptionList<DynamicInitOptions>& dynamicInitOptionList();
 
 struct DynamicInitResult {
