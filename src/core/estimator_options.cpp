@@ -55,7 +55,7 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
              "|t_d| beyond is implausible: reset to 0 with a warning");
     // Measurement model
     l.add("pixel_noise_std_px", &O::pixel_noise_std_px, positive<double>(), "px",
-          "std of one image coordinate (with pixel_noise_adaptive: the least noise used, raised while the features' NIS says so)")
+          "std of one image coordinate (with pixel_noise_adaptive: the least noise used; raised at a start whose first features' NIS asks for more)")
         .nest("pixel_noise_", &O::pixel_noise, pixelNoiseOptionList())
         .add("chi2_multiplier", &O::chi2_multiplier, positive<double>(), "",
              "feature gate: r' S^-1 r < multiplier x chi2_0.95(dof)")
