@@ -123,9 +123,9 @@ TEST(EstimatorSim, OutlierObservationsAreGatedOut) {
     // check the same outliers do not trip it (test_health_monitor, "2 % outliers of 20 px": peak NIS
     // 1.11 per dof).
     eo.health_monitor.enabled = false;
-    // For the same reason the image noise stays as configured: filter/pixel_noise.h counts every
-    // feature at most at its gate, but a quarter of the tracks contaminated still raised it by ~5 %
-    // with the gate (1.33x instead of 1.5x), and without a gate nothing is capped.
+    // For the same reason the image noise stays as configured: filter/pixel_noise.h counts a feature
+    // at most at its gate, and with the gate off (multiplier 1e9) nothing is capped, so the outliers
+    // would raise the noise of the no-gate run and the comparison would no longer be of the gate alone.
     eo.pixel_noise.adaptive = false;
     EstimatorOptions no_gate = eo;
     no_gate.chi2_multiplier = 1e9;

@@ -182,6 +182,7 @@ struct RunSummary {
   double max_reject = 0.0, max_nis = 0.0, max_growth = 0.0;
   double max_reject_ratio = 0.0, max_nis_ratio = 0.0;
   double mean_total_ms = 0.0;                                 // back-end time per frame
+  double max_pixel_noise_px = 0.0;                            // image noise in use (filter/pixel_noise.h)
 };
 
 // Initializes from the truth perturbed by the initial covariance (as support/sim_runner does), runs
@@ -235,6 +236,7 @@ RunSummary runMonitored(const SimData& d, const EstimatorOptions& eo, unsigned s
       s.max_nis_ratio = std::max(s.max_nis_ratio, (st.nis_per_dof - 1.0) / (st.nis_threshold - 1.0));
     }
     if (st.pos_growth_valid) s.max_growth = std::max(s.max_growth, st.pos_std_growth_m_s);
+    s.max_pixel_noise_px = std::max(s.max_pixel_noise_px, out.pixel_noise_px);
     if (out.health == Health::kDegraded) {
       ++s.degraded_frames;
       if (std::isnan(s.t_first_degraded)) {
@@ -447,7 +449,7 @@ TEST(HealthMonitorSim, CleanRunsOfEveryMotionAreNeverFlagged) {
   const HealthMonitorOptions h;
   double worst_gate = 0.0, worst_nis = 0.0, worst_growth = 0.0, ms = 0.0;
   for (std::size_t m = 0; m < motions.size(); ++m) {
-    double reject = 0.0, nis = 0.0, growth = 0.0, gate_ratio = 0.0, nis_ratio = 0.0;
+    double reject = 0.0, nis = 0.0, growth = 0.0, gate_ratio = 0.0, nis_ratio = 0.0, noise_px = 0.0;
     for (int k = 0; k < seeds; ++k) {
       const RunSummary& s = runs[m * seeds + k];
       SCOPED_TRACE(std::string(motions[m].name) + ", seed " + std::to_string(500 + k));
@@ -460,11 +462,13 @@ TEST(HealthMonitorSim, CleanRunsOfEveryMotionAreNeverFlagged) {
       gate_ratio = std::max(gate_ratio, s.max_reject_ratio);
       nis_ratio = std::max(nis_ratio, s.max_nis_ratio);
       ms += s.mean_total_ms / runs.size();
+      noise_px = std::max(noise_px, s.max_pixel_noise_px);
     }
     std::printf("[clean] %-22s %d seeds x %.0f s: peak gate rejection %.3f (threshold %.2f), peak NIS %.3f per dof "
-                "(%.2f), peak position std growth %.4f m/s (%.2f); of the thresholds in force: gate %.2f, NIS %.2f\n",
+                "(%.2f), peak position std growth %.4f m/s (%.2f); of the thresholds in force: gate %.2f, NIS %.2f; "
+                "image noise up to %.2f px\n",
                 motions[m].name, seeds, motions[m].duration_s, reject, h.max_gate_reject_fraction, nis,
-                h.max_nis_per_dof, growth, h.max_pos_std_growth_m_s, gate_ratio, nis_ratio);
+                h.max_nis_per_dof, growth, h.max_pos_std_growth_m_s, gate_ratio, nis_ratio, noise_px);
     worst_gate = std::max(worst_gate, gate_ratio);
     worst_nis = std::max(worst_nis, nis_ratio);
     worst_growth = std::max(worst_growth, growth / h.max_pos_std_growth_m_s);

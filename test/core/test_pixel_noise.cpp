@@ -63,6 +63,23 @@ TEST(PixelNoise, NeverGoesBelowTheConfiguredNoise) {
   EXPECT_LT(a.nisPerRowAt(a.sigma2()), 0.1);
 }
 
+TEST(PixelNoise, RightAtTheTruthItStaysAtTheConfigAndAClearExcessMovesIt) {
+  // The NIS at the truth scatters around 1: no raise below kRaiseAboveNisPerRow. Tracks 20 % worse
+  // than configured (NIS 1.44 per row) are raised for.
+  for (unsigned seed = 10; seed < 15; ++seed) {
+    std::mt19937 rng(seed);
+    PixelNoiseAdapter a(options(), sq(0.5), kFocal), b(options(), sq(0.5), kFocal);
+    for (int i = 0; i < 400; ++i) {
+      feed(0.5, 0.5, &rng, &a);
+      feed(0.6, 0.5, &rng, &b);
+    }
+    a.update();
+    b.update();
+    EXPECT_DOUBLE_EQ(a.sigmaPx(), 0.5) << "seed " << seed;
+    EXPECT_NEAR(b.sigmaPx(), 0.6, 0.6 * 0.05) << "seed " << seed;
+  }
+}
+
 TEST(PixelNoise, ATailOfBadTracksDoesNotRaiseItTheBulkDoes) {
   // 5 % of the features 20x off: uncapped, the mean NIS per row would be ~21; each counts at most
   // at its gate (chi2_0.95(35) = 49.8, 1.42 per row).
@@ -80,8 +97,8 @@ TEST(PixelNoise, ATailOfBadTracksDoesNotRaiseItTheBulkDoes) {
   b.update();
   EXPECT_LT(b.nisPerRowAt(sq(0.2)), 1.0);
   EXPECT_DOUBLE_EQ(b.sigmaPx(), 0.2);
-  // Most tracks (80 %) at 1 px: that is the camera, and the noise goes up.
-  std::bernoulli_distribution half(0.8);
+  // Nearly all tracks (90 %) at 1 px: that is the camera, and the noise goes up.
+  std::bernoulli_distribution half(0.9);
   PixelNoiseAdapter c(options(), sq(0.2), kFocal);
   for (int i = 0; i < 400; ++i) feed(half(rng) ? 1.0 : 0.05, 0.2, &rng, &c);
   c.update();

@@ -60,7 +60,7 @@ void PixelNoiseAdapter::update() {
   held_ = samples_.size() >= static_cast<std::size_t>(std::max(1, options_.window_features));
   const double hi_px = std::max(options_.max_px / focal_px_, std::sqrt(configured_sigma2_));
   double lo = configured_sigma2_, hi = hi_px * hi_px;
-  if (nisPerRowAt(lo) <= 1.0) {
+  if (nisPerRowAt(lo) <= kRaiseAboveNisPerRow) {
     sigma2_ = lo;
     return;
   }

@@ -22,6 +22,12 @@
 // gamma sigma_used^2 / sigma^2, and the matching sigma is found by bisection. Where H P H' matters
 // this predicts too little change; later samples, formed at the new sigma, finish the correction.
 //
+// Only a clear excess moves it: the noise stays at the config while the mean NIS there is at most
+// kRaiseAboveNisPerRow. Right at the truth the mean NIS scatters a few percent around 1, and
+// following that scatter changed nothing but the chaos of weakly observable runs (the slow-motion
+// run of test_health_monitor: a 2 % raise took its peak position-std growth from 0.025 to 0.096 m/s,
+// against a 0.1 m/s threshold).
+//
 // Held after window_features: an adaptation that kept going would absorb a fault. A camera knocked
 // on its mount or a gyro scale error raises the NIS too, and the noise then rose with it until the
 // monitor no longer saw the fault (test_health_monitor: the gyroscope scale and the 5 deg camera
@@ -42,6 +48,9 @@
 #include "mono_msckf/core/config/option_list.h"
 
 namespace mono_msckf {
+
+// The mean NIS per row at the configured noise above which the noise is raised (to a mean of 1).
+constexpr double kRaiseAboveNisPerRow = 1.2;
 
 struct PixelNoiseOptions {
   bool adaptive = true;              // false: pixel_noise_std_px throughout
