@@ -492,8 +492,9 @@ void Estimator::Impl::updateWithTracks(EstimatorOutput* out) {
               !c.lost && static_cast<int>(state.landmarks.size() + created.size()) < opt.max_slam_features;
           const bool built = buildProjectedFeature(state, idx, uv, to.p_in_w, &pf, may_persist ? &init : nullptr);
           const bool pass = built && passesGate(state, upd.sigma2, opt.chi2_multiplier, chi2, &pf);
-          if (built && std::isfinite(pf.gamma)) {  // the divergence monitor's evidence, pass or fail
-            // Pass or fail: a noise too small shows in the features it makes the gate refuse.
+          // The divergence monitor's and the noise adapter's evidence, pass or fail: a noise too
+          // small shows in the features it makes the gate refuse.
+          if (built && std::isfinite(pf.gamma)) {
             const int rows = static_cast<int>(pf.r.size());
             const double gate = opt.chi2_multiplier * chi2(rows);
             noise.addFeature(pf.gamma, rows, upd.sigma2, gate);

@@ -423,7 +423,7 @@ class OfflineRun {
     if (init_t_ >= 0.0)
       std::printf("image noise: %.3f px per coordinate in use at the end (configured %.3f px, %s)\n",
                   last_initialized_.pixel_noise_px, cfg_.estimator.pixel_noise_std_px,
-                  cfg_.estimator.pixel_noise.adaptive ? "raised online while the feature NIS asks" : "fixed");
+                  cfg_.estimator.pixel_noise.adaptive ? "measured at start-up, never below the config" : "fixed");
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f (EKF kernels %s)\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95),

@@ -68,7 +68,7 @@ struct EstimatorOptions {
                                                 //   the least noise used (filter/pixel_noise.h).
                                                 //   Renders, 60 s, 12 runs: 1.0 px 0.0085 m, 0.5 px
                                                 //   0.0071 m; below ~0.3 px blurred renders lose track
-  PixelNoiseOptions pixel_noise;                // raised at the start if the first features' NIS asks
+  PixelNoiseOptions pixel_noise;                // raised at a start whose first features' NIS asks
   double chi2_multiplier = 1.0;                 // gate: r' S^-1 r < multiplier * chi2_0.95(dof)
   bool use_fej = true;                          // first-estimate Jacobians (propagation + clones): keeps yaw
                                                 //   unobservable (test_estimator_nees; README)

@@ -34,14 +34,14 @@ void PixelNoiseOptions::print(std::ostream& os) const {
 
 PixelNoiseAdapter::PixelNoiseAdapter(const PixelNoiseOptions& options, double configured_sigma2, double focal_px)
     : options_(options), configured_sigma2_(configured_sigma2), focal_px_(focal_px), sigma2_(configured_sigma2) {
-  samples_.reserve(static_cast<std::size_t>(std::max(1, options_.window_features)));
+  samples_.reserve(capacity());
 }
 
 void PixelNoiseAdapter::addFeature(double gamma, int rows, double sigma2_used, double nis_cap) {
   if (rows < 1 || !std::isfinite(gamma) || gamma < 0.0 || !(sigma2_used > 0.0) || !std::isfinite(sigma2_used) ||
       !(nis_cap > 0.0) || !std::isfinite(nis_cap))
     return;
-  if (samples_.size() >= static_cast<std::size_t>(std::max(1, options_.window_features))) return;
+  if (samples_.size() >= capacity()) return;
   samples_.push_back(Sample{gamma * sigma2_used, static_cast<double>(rows), nis_cap});
 }
 
@@ -57,7 +57,7 @@ double PixelNoiseAdapter::nisPerRowAt(double sigma2) const {
 void PixelNoiseAdapter::update() {
   if (!options_.adaptive || held_ || samples_.size() < static_cast<std::size_t>(options_.min_features)) return;
   // The last update over the full set of samples fixes the noise.
-  held_ = samples_.size() >= static_cast<std::size_t>(std::max(1, options_.window_features));
+  held_ = samples_.size() >= capacity();
   const double hi_px = std::max(options_.max_px / focal_px_, std::sqrt(configured_sigma2_));
   double lo = configured_sigma2_, hi = hi_px * hi_px;
   if (nisPerRowAt(lo) <= kRaiseAboveNisPerRow) {

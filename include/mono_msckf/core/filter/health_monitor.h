@@ -26,10 +26,10 @@
 namespace mono_msckf {
 
 // An MSCKF feature's r' S^-1 r counts at most this times its gate threshold in the NIS evidence.
-// A divergence fails most features, each then counts ~4 per row,
-// well past max_nis_per_dof; a bad track among hundreds of good ones cannot. Uncapped, the heavy tail
-// of real track errors (a few tracks 10-30x the noise) reset filters that were still good to 4-5 mm
-// whenever the noise was configured below ~0.25 px on the renders.
+// A divergence fails most features, each then counts ~4 per row, well past max_nis_per_dof; a bad
+// track among hundreds of good ones cannot. Uncapped, the heavy tail of the track errors (a few
+// tracks 10-30x the noise) reset filters that were still good to 4-5 mm whenever the noise was
+// configured below ~0.25 px on the renders.
 constexpr double kFeatureNisCapTimesGate = 3.0;
 
 struct HealthMonitorOptions {

@@ -40,6 +40,7 @@
 // *_px through the focal length the caller gives.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <ostream>
 #include <string>
@@ -95,7 +96,8 @@ class PixelNoiseAdapter {
   double configured_sigma2_;
   double focal_px_;
   double sigma2_;
-  std::vector<Sample> samples_;  // since reset(), at most window_features
+  std::size_t capacity() const { return static_cast<std::size_t>(std::max(1, options_.window_features)); }
+  std::vector<Sample> samples_;  // since reset(), at most capacity()
   bool held_ = false;
 };
 
