@@ -5,10 +5,14 @@
 //
 // Usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--set KEY=VALUE]... [--image-topic T]
 //                [--imu-topic T] [--no-asl-calibration] [--max-frames N] [--start-s S] [--serial] [--quiet]
-//                [--features-out CSV]
+//                [--features-out CSV] [--opencv-threads N]
 //        offline --print-parameters markdown|yaml   (every option with its default: docs/parameters.md)
 // The front-end of a frame runs beside the back-end of the previous ones (two threads, as the
 // nodelets); --serial runs them one after the other (the same results, for timing comparisons).
+// --opencv-threads N (default 1; 0: OpenCV's own default, one per core): the runner's own threads
+// (decoding, front-end, back-end) already fill a 2-core machine, and OpenCV's pool workers then
+// only compete with them: on V1_02's 60 s render, 1 thread ran 9.3x real time and 2 threads 7.6x,
+// with 19 % less CPU (README, "Offline speed"). The results do not depend on it.
 // --start-s S skips the first S seconds of the input (images and IMU), as if the recording had
 // started there: a flying start when the sequence is in motion by then.
 // --features-out CSV writes every feature observation the front-end output (image stamp, track id,
@@ -35,6 +39,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <opencv2/core/utility.hpp>
 
 #include "mono_msckf/core/config/pipeline_config.h"
 #include "mono_msckf/core/estimator.h"
@@ -63,6 +69,7 @@ struct Args {
   long max_frames = -1;
   double start_s = 0.0;
   bool serial = false;
+  int opencv_threads = 1;    // cv::setNumThreads; 0: OpenCV's default
   std::string features_out;  // CSV of every front-end observation; empty: none
 };
 
@@ -71,7 +78,7 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "usage: offline --input BAG_OR_ASL_DIR --out DIR [--config YAML] [--set KEY=VALUE]...\n"
                "               [--image-topic T] [--imu-topic T] [--no-asl-calibration] [--max-frames N]\n"
-               "               [--start-s S] [--serial] [--quiet] [--features-out CSV]\n"
+               "               [--start-s S] [--serial] [--quiet] [--features-out CSV] [--opencv-threads N]\n"
                "       offline --print-parameters markdown|yaml\n"
                "  --set estimator/max_clones=30 overrides one key of the config (repeatable);\n"
                "  --print-parameters prints every option with its default, unit and check.\n"
@@ -123,6 +130,16 @@ bool parseArgs(int argc, char** argv, Args* a, int* rc) {
       continue;
     }
     if (k == "--features-out" && value(&a->features_out)) continue;
+    if (k == "--opencv-threads" && value(&v)) {
+      char* end = nullptr;
+      const long n = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || n < 0 || n > 64) {
+        *rc = usage(("--opencv-threads needs a count in [0, 64], not '" + v + "'").c_str());
+        return false;
+      }
+      a->opencv_threads = static_cast<int>(n);
+      continue;
+    }
     if (k == "--no-asl-calibration") {
       a->asl_calibration = false;
       continue;
@@ -322,8 +339,9 @@ class OfflineRun {
     estimator_ = makeEstimator(cfg_);
     intake_.configure(reader_->imu().size() + 1, TimeGuardOptions(), cfg_.imu_rate_hz);
     imu_ = cleanImu(reader_->imu(), &intake_, [this](const std::string& w) { warn(w); });
-    std::printf("input: %s: %zu images, %zu IMU samples (%zu usable)\n", reader_->describe().c_str(),
-                reader_->numImages(), reader_->imu().size(), imu_.size());
+    std::printf("input: %s: %zu images, %zu IMU samples (%zu usable); OpenCV threads: %d\n",
+                reader_->describe().c_str(), reader_->numImages(), reader_->imu().size(), imu_.size(),
+                cv::getNumThreads());
     return true;
   }
 
@@ -721,6 +739,8 @@ int main(int argc, char** argv) {
   }
   PipelineConfig cfg;
   if (!loadConfig(args, &cfg)) return 1;
+  // 0 restores OpenCV's default (one thread per core), which cv::setNumThreads takes as a negative count.
+  cv::setNumThreads(args.opencv_threads > 0 ? args.opencv_threads : -1);
   OfflineRun run(args, cfg);
   if (!run.open()) return 1;
   run.run();
