@@ -212,15 +212,21 @@ class Progress {
 };
 
 // Decodes images on a second thread, a few frames ahead: PNG decoding of an ASL folder costs about
-// as much as the front-end, and the runner should measure the pipeline, not the PNG library.
+// as much as the front-end, and the runner should measure the pipeline, not the PNG library. The
+// same thread does the front-end's per-image work (Frontend::prepare: pyramid, ORB integral image),
+// which needs no track state: it leaves the front-end thread, the pipeline's slower half.
 class Prefetcher {
  public:
   struct Item {
     double t_s = 0.0;
     cv::Mat gray;
     std::string warning;
+    bool prepared_valid = false;  // `prepared` holds Frontend::prepare(gray)
+    PreparedImage prepared;
   };
-  Prefetcher(SequenceReader* reader, std::size_t depth) : reader_(reader), depth_(depth) {
+  // frontend: prepares each decoded image when not null (only its const prepare() is called here).
+  Prefetcher(SequenceReader* reader, std::size_t depth, const Frontend* frontend)
+      : reader_(reader), depth_(depth), frontend_(frontend) {
     thread_ = std::thread([this] { run(); });
   }
   ~Prefetcher() {
@@ -254,6 +260,10 @@ class Prefetcher {
       bool more = false;
       try {
         more = reader_->next(&item.t_s, &item.gray, &item.warning);
+        if (more && frontend_ && !item.gray.empty()) {
+          frontend_->prepare(item.gray, &item.prepared);
+          item.prepared_valid = true;
+        }
       } catch (const std::exception& e) {
         // Readers report their own errors; anything else must still end the run cleanly, not in
         // std::terminate on this thread.
@@ -275,6 +285,7 @@ class Prefetcher {
 
   SequenceReader* reader_;
   std::size_t depth_;
+  const Frontend* frontend_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Item> queue_;
@@ -348,7 +359,7 @@ class OfflineRun {
   void run() {
     Progress progress(reader_->numImages(), !args_.quiet && ::isatty(2));
     run_start_ = Clock::now();
-    Prefetcher prefetch(reader_.get(), 8);
+    Prefetcher prefetch(reader_.get(), 8, frontend_.get());
     if (args_.serial || gyro_bias_.lagFrames() < 1) runSerial(&prefetch, &progress);
     else runPipelined(&prefetch, &progress);
     wall_s_ = msSince(run_start_) * 1e-3;
@@ -530,7 +541,7 @@ class OfflineRun {
   }
 
   // Front-end half (the front-end thread when pipelined). False for an image refused before it.
-  bool frontStage(const Prefetcher::Item& item, FrameJob* job) {
+  bool frontStage(Prefetcher::Item& item, FrameJob* job) {
     if (item.gray.empty()) {
       job->bad = true;
       job->bad_warning = item.warning;
@@ -547,8 +558,11 @@ class OfflineRun {
     frontend_->setGyroBias(biasForFrame(t));
     std::string warning;
     const auto t0 = Clock::now();
-    job->have_frame = frontend_->process(item.gray, t, &job->frame, &warning);
-    job->ft.frontend_ms = msSince(t0);
+    // The preparation's cost counts as the front-end's, wherever it ran.
+    const double prepare_ms = item.prepared_valid ? item.prepared.total_ms : 0.0;
+    job->have_frame = item.prepared_valid ? frontend_->process(std::move(item.prepared), t, &job->frame, &warning)
+                                          : frontend_->process(item.gray, t, &job->frame, &warning);
+    job->ft.frontend_ms = msSince(t0) + prepare_ms;
     if (!warning.empty()) warn("front-end at " + std::to_string(t) + ": " + warning);
     if (job->have_frame && features_out_) writeFeatures(item.t_s, job->frame);
     if (job->have_frame) {

@@ -2,10 +2,12 @@
 // rotation warps of a real frame (true positions known) with a synthetic gyro, and bad input.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <set>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -161,6 +163,59 @@ SpinResult runSpin(bool use_gyro, double deg_per_frame, int nframes) {
 }
 
 }  // namespace
+
+// The offline runner prepares frame k+1 on its decoding thread while the front-end tracks frame k:
+// the two halves, run that way, must give exactly what process(image) gives.
+TEST(Frontend, PreparedAheadOnAnotherThreadIsTheSameFrame) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  Fixture f;
+  const test::EurocFrames frames = test::loadEurocFrames(40);
+  ASSERT_GE(frames.images.size(), 40u);
+  const std::vector<ImuSample> imu = test::loadEurocImu(frames.t_s.front() - 0.1, frames.t_s.back() + 0.1);
+  Frontend whole(f.cam, f.calib.extrinsics, FrontendOptions());
+  Frontend halves(f.cam, f.calib.extrinsics, FrontendOptions());
+  std::size_t next_whole = 0, next_halves = 0;
+  std::vector<PreparedImage> prepared(frames.images.size());
+  std::atomic<std::size_t> ready{0};
+  std::thread preparer([&] {  // runs ahead of process() below, concurrently with it
+    for (std::size_t k = 0; k < frames.images.size(); ++k) {
+      halves.prepare(frames.images[k], &prepared[k]);
+      ready.store(k + 1, std::memory_order_release);
+    }
+  });
+  std::size_t compared = 0;
+  for (std::size_t k = 0; k < frames.images.size(); ++k) {
+    while (ready.load(std::memory_order_acquire) <= k) std::this_thread::yield();
+    feedImuUntil(&whole, imu, &next_whole, frames.t_s[k] + 0.01);
+    feedImuUntil(&halves, imu, &next_halves, frames.t_s[k] + 0.01);
+    FeatureFrame a, b;
+    std::string wa, wb;
+    // No ASSERT inside the loop: the preparer thread must be joined.
+    EXPECT_TRUE(whole.process(frames.images[k], frames.t_s[k], &a, &wa));
+    EXPECT_TRUE(halves.process(std::move(prepared[k]), frames.t_s[k], &b, &wb));
+    EXPECT_EQ(wa, wb);
+    EXPECT_EQ(a.features.size(), b.features.size()) << "frame " << k;
+    if (a.features.size() != b.features.size()) break;
+    for (std::size_t i = 0; i < a.features.size(); ++i) {
+      EXPECT_EQ(a.features[i].id, b.features[i].id);
+      EXPECT_EQ(a.features[i].px, b.features[i].px);
+      EXPECT_EQ(a.features[i].uv_norm, b.features[i].uv_norm);
+      EXPECT_EQ(a.features[i].track_length, b.features[i].track_length);
+      ++compared;
+    }
+  }
+  preparer.join();
+  std::printf("[measured] %zu observations over %zu frames, identical\n", compared, frames.images.size());
+  EXPECT_GT(compared, 3000u);
+  // An image refused in prepare() is refused by process(), with the reason.
+  PreparedImage bad;
+  halves.prepare(cv::Mat(240, 376, CV_8UC1, cv::Scalar(100)), &bad);
+  EXPECT_FALSE(bad.accepted);
+  FeatureFrame out;
+  std::string w;
+  EXPECT_FALSE(halves.process(std::move(bad), frames.t_s.back() + 1.0, &out, &w));
+  EXPECT_NE(w.find("calibration"), std::string::npos) << w;
+}
 
 TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
   MONO_MSCKF_REQUIRE_EUROC_DATA();

@@ -126,24 +126,9 @@ bool Frontend::gyroRotation(double t0_s, double t1_s, Mat3* R_cprev_ccur) const 
   return true;
 }
 
-bool Frontend::checkInput(const cv::Mat& image, double t_s, cv::Mat* gray, std::string* warning) {
+bool Frontend::checkTime(double t_s, std::string* warning) const {
   if (!std::isfinite(t_s)) {
     appendWarning(warning, "image time is not finite: frame dropped");
-    return false;
-  }
-  if (image.empty()) {
-    appendWarning(warning, "empty image: frame dropped");
-    return false;
-  }
-  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
-    appendWarning(warning, "unsupported image type " + std::to_string(image.type()) +
-                               " (need 8-bit mono, BGR or BGRA): frame dropped");
-    return false;
-  }
-  if (image.cols != camera_.width() || image.rows != camera_.height()) {
-    appendWarning(warning, "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
-                               ", calibration is " + std::to_string(camera_.width()) + "x" +
-                               std::to_string(camera_.height()) + ": frame dropped");
     return false;
   }
   if (has_prev_ && !(t_s > prev_t_s_)) {
@@ -151,20 +136,83 @@ bool Frontend::checkInput(const cv::Mat& image, double t_s, cv::Mat* gray, std::
                                " s): frame dropped");
     return false;
   }
-  if (image.channels() == 1) {
-    *gray = image;
-  } else {
-    cv::cvtColor(image, *gray, image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
-    appendWarning(warning, "colour image converted to gray");
-  }
   return true;
 }
 
+void Frontend::prepare(const cv::Mat& image, PreparedImage* out) const {
+  const StopWatch total;
+  *out = PreparedImage();
+  std::string* warning = &out->warning;
+  if (image.empty()) {
+    appendWarning(warning, "empty image: frame dropped");
+    return;
+  }
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
+    appendWarning(warning, "unsupported image type " + std::to_string(image.type()) +
+                               " (need 8-bit mono, BGR or BGRA): frame dropped");
+    return;
+  }
+  if (image.cols != camera_.width() || image.rows != camera_.height()) {
+    appendWarning(warning, "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                               ", calibration is " + std::to_string(camera_.width()) + "x" +
+                               std::to_string(camera_.height()) + ": frame dropped");
+    return;
+  }
+  out->accepted = true;
+  cv::Mat gray;
+  if (image.channels() == 1) {
+    gray = image;
+  } else {
+    cv::cvtColor(image, gray, image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    appendWarning(warning, "colour image converted to gray");
+  }
+
+  // Black, saturated or featureless (lens cap, auto-exposure jump): nothing can be tracked into it.
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(gray, mean, stddev);
+  out->mean = mean[0];
+  out->stddev = stddev[0];
+  out->usable = !(out->mean < options_.min_mean_intensity || out->mean > options_.max_mean_intensity ||
+                  out->stddev < options_.min_std_intensity);
+  if (!out->usable) {
+    out->gray = gray;
+    out->total_ms = total.ms();
+    return;
+  }
+
+  if (options_.equalization == FrontendOptions::Equalization::kHistogram) {
+    cv::equalizeHist(gray, out->gray);
+  } else if (options_.equalization == FrontendOptions::Equalization::kClahe) {
+    cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(options_.clahe_clip_limit, cv::Size(8, 8));
+    clahe->apply(gray, out->gray);
+  } else {
+    out->gray = gray;
+  }
+  {
+    const StopWatch sw;
+    tracker_.buildPyramid(out->gray, &out->pyramid);
+    out->pyramid_ms = sw.ms();
+  }
+  if (options_.orb_gate.enabled) {
+    const StopWatch sw;
+    orb_.prepareImage(out->gray, &out->orb);
+    out->orb_ms = sw.ms();
+  }
+  out->total_ms = total.ms();
+}
+
 bool Frontend::process(const cv::Mat& image, double t_s, FeatureFrame* out, std::string* warning) {
+  PreparedImage prepared;
+  prepare(image, &prepared);
+  return process(std::move(prepared), t_s, out, warning);
+}
+
+bool Frontend::process(PreparedImage&& image, double t_s, FeatureFrame* out, std::string* warning) {
   const StopWatch total;
   if (warning) warning->clear();
-  cv::Mat gray;
-  if (!checkInput(image, t_s, &gray, warning)) return false;
+  if (!checkTime(t_s, warning)) return false;
+  if (!image.warning.empty()) appendWarning(warning, image.warning);
+  if (!image.accepted) return false;
 
   FeatureFrame frame;
   frame.t_s = t_s;
@@ -172,42 +220,24 @@ bool Frontend::process(const cv::Mat& image, double t_s, FeatureFrame* out, std:
   debug_.t_s = t_s;
   debug_.ransac = RansacResult();
 
-  // Black, saturated or featureless (lens cap, auto-exposure jump): nothing can be tracked into it.
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(gray, mean, stddev);
-  if (mean[0] < options_.min_mean_intensity || mean[0] > options_.max_mean_intensity ||
-      stddev[0] < options_.min_std_intensity) {
-    appendWarning(warning, "image unusable (mean " + fmt(mean[0]) + ", std " + fmt(stddev[0]) + "): " +
+  if (!image.usable) {
+    appendWarning(warning, "image unusable (mean " + fmt(image.mean) + ", std " + fmt(image.stddev) + "): " +
                                std::to_string(tracks_.size()) + " tracks reset");
     tracks_.clear();
     has_prev_ = true;
     prev_t_s_ = t_s;
     imu_.dropBefore(t_s);
-    frame.timings.total_ms = total.ms();
+    frame.timings.total_ms = total.ms() + image.total_ms;
     *out = frame;
     return true;
   }
 
-  cv::Mat img = gray;
-  if (options_.equalization == FrontendOptions::Equalization::kHistogram) {
-    cv::equalizeHist(gray, equalized_);
-    img = equalized_;
-  } else if (options_.equalization == FrontendOptions::Equalization::kClahe) {
-    cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(options_.clahe_clip_limit, cv::Size(8, 8));
-    clahe->apply(gray, equalized_);
-    img = equalized_;
-  }
-  gray_ = img;
-
-  {
-    const StopWatch sw;
-    tracker_.buildPyramid(img, &cur_pyramid_);
-    frame.timings.track_ms += sw.ms();
-  }
+  gray_ = image.gray;
+  cur_pyramid_ = std::move(image.pyramid);
+  frame.timings.track_ms += image.pyramid_ms;
   if (options_.orb_gate.enabled) {
-    const StopWatch sw;
-    orb_.prepare(img);
-    frame.timings.orb_gate_ms += sw.ms();
+    orb_.use(std::move(image.orb));
+    frame.timings.orb_gate_ms += image.orb_ms;
   }
 
   if (has_prev_ && !tracks_.empty()) {
@@ -226,7 +256,7 @@ bool Frontend::process(const cv::Mat& image, double t_s, FeatureFrame* out, std:
   has_prev_ = true;
   prev_t_s_ = t_s;
   imu_.dropBefore(t_s);
-  frame.timings.total_ms = total.ms();
+  frame.timings.total_ms = total.ms() + image.total_ms;
   *out = frame;
   return true;
 }

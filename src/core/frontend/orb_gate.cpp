@@ -124,20 +124,27 @@ OrbExtractor::OrbExtractor(int box_px, bool steer) : box_half_(box_px / 2), stee
     disc_half_width_[dy + R] = static_cast<int>(std::floor(std::sqrt(R * R - dy * dy + 0.25)));
 }
 
-void OrbExtractor::prepare(const cv::Mat& gray) {
+namespace {
+// Within half a pixel of the image: the descriptor is taken at the rounded point.
+bool insideImage(const cv::Point2f& px, const cv::Size& size) {
+  return px.x >= -0.5f && px.y >= -0.5f && px.x < size.width - 0.5f && px.y < size.height - 0.5f;
+}
+}  // namespace
+
+void OrbExtractor::prepareImage(const cv::Mat& gray, OrbImage* out) const {
   CV_Assert(gray.type() == CV_8UC1);
-  size_ = gray.size();
-  pad_ = kPatchRadius + box_half_ + 2;
-  cv::copyMakeBorder(gray, padded_, pad_, pad_, pad_, pad_, cv::BORDER_REFLECT_101);
-  cv::integral(padded_, integral_, CV_32S);
+  out->size = gray.size();
+  out->pad = kPatchRadius + box_half_ + 2;
+  cv::copyMakeBorder(gray, out->padded, out->pad, out->pad, out->pad, out->pad, cv::BORDER_REFLECT_101);
+  cv::integral(out->padded, out->integral, CV_32S);
 }
 
 double OrbExtractor::orientation(const cv::Point2f& px) const {
   const int R = kPatchRadius;
-  const int cx = cvRound(px.x) + pad_, cy = cvRound(px.y) + pad_;
+  const int cx = cvRound(px.x) + image_.pad, cy = cvRound(px.y) + image_.pad;
   long m10 = 0, m01 = 0;
   for (int dy = -R; dy <= R; ++dy) {
-    const unsigned char* row = padded_.ptr<unsigned char>(cy + dy) + cx;
+    const unsigned char* row = image_.padded.ptr<unsigned char>(cy + dy) + cx;
     const int hw = disc_half_width_[dy + R];
     long sum_row = 0, sum_x = 0;
     for (int dx = -hw; dx <= hw; ++dx) {
@@ -152,20 +159,20 @@ double OrbExtractor::orientation(const cv::Point2f& px) const {
 }
 
 bool OrbExtractor::compute(const cv::Point2f& px, OrbDescriptor* d) const {
-  if (integral_.empty()) return false;
-  if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
+  if (image_.integral.empty()) return false;
+  if (!insideImage(px, image_.size)) return false;
   return computeAt(px, steer_ ? orientation(px) : 0.0, d);
 }
 
 bool OrbExtractor::computeAt(const cv::Point2f& px, double angle_rad, OrbDescriptor* d) const {
-  if (integral_.empty() || !std::isfinite(angle_rad)) return false;
-  if (!(px.x >= -0.5f && px.y >= -0.5f && px.x < size_.width - 0.5f && px.y < size_.height - 0.5f)) return false;
+  if (image_.integral.empty() || !std::isfinite(angle_rad)) return false;
+  if (!insideImage(px, image_.size)) return false;
   const float c = static_cast<float>(std::cos(angle_rad)), s = static_cast<float>(std::sin(angle_rad));
   // The box sum centred at offset o from the point: four reads of the integral image (which has one
   // extra leading row and column).
-  const int step = static_cast<int>(integral_.step[0] / sizeof(int));
+  const int step = static_cast<int>(image_.integral.step[0] / sizeof(int));
   const int h = box_half_;
-  const int* centre = integral_.ptr<int>(cvRound(px.y) + pad_) + cvRound(px.x) + pad_;
+  const int* centre = image_.integral.ptr<int>(cvRound(px.y) + image_.pad) + cvRound(px.x) + image_.pad;
   const int* top_left = centre - h * step - h;
   const int* top_right = centre - h * step + h + 1;
   const int* bottom_left = centre + (h + 1) * step - h;

@@ -61,6 +61,22 @@ struct DebugTrack {
   int orb_distance = -1;        // -1 when not computed
 };
 
+// The part of a frame's work that needs the image alone: the checks that need no history, gray
+// conversion, the quality statistics, equalization, the KLT pyramid and the ORB integral image.
+// Frontend::prepare() reads only options and calibration, so a pipeline may prepare frame k+1 on
+// another thread while process() tracks frame k (the offline runner does: ~15 % of the
+// front-end's instructions leave its thread).
+struct PreparedImage {
+  bool accepted = false;          // false: refused, `warning` says why
+  std::string warning;            // why refused, or what was done (colour converted); empty if nothing
+  cv::Mat gray;                   // 8-bit mono, equalized when configured
+  bool usable = false;            // mean and std inside the limits: worth tracking in
+  double mean = 0.0, stddev = 0.0;  // of the image before equalization, gray levels
+  std::vector<cv::Mat> pyramid;   // KLT pyramid (with derivatives) of `gray` when usable
+  OrbImage orb;                   // ORB gate's padded integral image when usable and the gate is on
+  double pyramid_ms = 0.0, orb_ms = 0.0, total_ms = 0.0;  // its cost, counted in the frame's timings
+};
+
 struct FrontendDebug {
   double t_s = 0.0;
   std::vector<DebugTrack> tracks;
@@ -82,6 +98,10 @@ class Frontend {
   // size or type, older than the last one) and nothing changed. *warning (if not null) is set to a
   // human-readable reason whenever something was not normal, else cleared.
   bool process(const cv::Mat& image, double t_s, FeatureFrame* out, std::string* warning);
+  // The same in two halves: prepare() (const: any thread, no track state) and process() of what it
+  // made. process(image) is prepare() then process(prepared): the results are identical.
+  void prepare(const cv::Mat& image, PreparedImage* out) const;
+  bool process(PreparedImage&& image, double t_s, FeatureFrame* out, std::string* warning);
 
   // Drops every track (new ids afterwards); keeps the IMU buffer.
   void reset();
@@ -110,7 +130,7 @@ class Frontend {
     bool reanchor = false;  // take a new anchor at the current frame
   };
 
-  bool checkInput(const cv::Mat& image, double t_s, cv::Mat* gray, std::string* warning);
+  bool checkTime(double t_s, std::string* warning) const;
   void trackFromPrevious(double t_s, std::string* warning, FeatureFrame* out);
   void addNewFeatures(FeatureFrame* out);
   void fillOutput(double t_s, FeatureFrame* out) const;
@@ -134,7 +154,6 @@ class Frontend {
   std::vector<Track> tracks_;
   std::uint64_t next_id_ = 1;
   FrontendDebug debug_;
-  cv::Mat equalized_;
 };
 
 // A BGR debug image: tracks coloured by their fate in the last frame (green: ORB inlier, yellow:

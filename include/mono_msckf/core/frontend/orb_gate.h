@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <ostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -73,6 +74,16 @@ const OptionList<OrbGateOptions>& orbGateOptionList();
 
 GateDecision classifyOrbDistance(int distance, const OrbGateOptions& options);
 
+// One image made ready for descriptors: padded (reflect) so that points up to the image edge get
+// them, and its integral image for the box sums. Built by OrbExtractor::prepareImage() (const, any
+// thread), handed over with use().
+struct OrbImage {
+  cv::Mat padded;    // raw image with a border, for the orientation
+  cv::Mat integral;  // integral image of `padded` (CV_32S)
+  int pad = 0;       // border width, px
+  cv::Size size;     // the image's own size
+};
+
 // Descriptor computation on one image: prepare() once per image, then compute() per point.
 class OrbExtractor {
  public:
@@ -82,7 +93,14 @@ class OrbExtractor {
 
   // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors,
   // and builds the integral image.
-  void prepare(const cv::Mat& gray);
+  void prepare(const cv::Mat& gray) {
+    OrbImage image;
+    prepareImage(gray, &image);
+    use(std::move(image));
+  }
+  // The two halves of prepare(): the first reads only this extractor's settings.
+  void prepareImage(const cv::Mat& gray, OrbImage* out) const;
+  void use(OrbImage&& image) { image_ = std::move(image); }
   // Descriptor at a sub-pixel point (rounded to the nearest pixel), pattern turned by the patch's
   // intensity-centroid orientation when `steer` was set, else upright. False outside the image.
   bool compute(const cv::Point2f& px, OrbDescriptor* d) const;
@@ -101,14 +119,11 @@ class OrbExtractor {
   // The pattern by coordinate (x1 of every pair, then y1, x2, y2), for turning four pairs at once.
   std::array<std::array<float, 256>, 4> pattern_xy_;
   std::vector<int> disc_half_width_;  // per row dy in [-R, R]: max |dx| inside the disc
-  cv::Mat padded_;                    // raw image with a border, for the orientation
-  // Integral image of padded_ (CV_32S), for the box sums. A box filter of the whole padded image
-  // would let each test read 2 sums instead of 8, but costs more than it saves: a frame's ~150
-  // descriptors read ~77,000 boxes, the image has ~410,000 pixels (callgrind: boxFilter 11x the
-  // instructions of the integral).
-  cv::Mat integral_;
-  int pad_ = 0;
-  cv::Size size_;
+  // The box sums come from the integral image. A box filter of the whole padded image would let
+  // each test read 2 sums instead of 8, but costs more than it saves: a frame's ~150 descriptors
+  // read ~77,000 boxes, the image has ~410,000 pixels (callgrind: boxFilter 11x the instructions
+  // of the integral).
+  OrbImage image_;
 };
 
 }  // namespace mono_msckf
