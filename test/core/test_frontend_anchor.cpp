@@ -126,10 +126,9 @@ TEST(AnchorRefiner, RemovesTheDriftOfKltUnderZoom) {
   std::printf("of %zu tracks after %d frames: %zu plain KLT tracks alive, %zu refined\n", n, kFrames - 1,
               e_plain.size(), e_ref.size());
   // The forward-backward check ends many tracks of this sequence (27 % zoom with +-8 % exposure
-  // changes): of 112, 53 refined tracks survive with the 15 px KLT window, 61 with 21 px; without
-  // the check 89 survive with a p90 error of 168 px, so the ended ones were wrong. The floor keeps
-  // enough tracks for the statistics below.
-  ASSERT_GT(e_ref.size(), 2 * n / 5);
+  // changes): of 112, 61 refined tracks survive with the 21 px KLT window (53 with 15 px); without
+  // the check 97 survive with a p90 error of 78 px, so the ended ones were wrong.
+  ASSERT_GT(e_ref.size(), n / 2);
   const double m_plain = median(e_plain), m_ref = median(e_ref);
   const double p90_plain = test::percentile(e_plain, 0.9), p90_ref = test::percentile(e_ref, 0.9);
   std::printf("after %d frames (zoom %.3f), %zu tracks: plain KLT median %.3f px p90 %.3f | anchored median %.3f "
@@ -208,8 +207,7 @@ TEST(Frontend, AnchorRefinementKeepsZoomedTracksOnTheirPoints) {
       const cv::Point2f truth = apply(seq.maps[kFrames - 1], it->second);
       e.push_back(std::hypot(f.px.x() - truth.x, f.px.y() - truth.y));
     }
-    // A floor for the statistics (plain KLT with the 15 px window keeps 26 of 84, with 21 px 30).
-    ASSERT_GT(e.size(), first.size() / 4) << "anchor " << on;
+    ASSERT_GT(e.size(), first.size() / 3) << "anchor " << on;
     medians[on] = median(e);
     std::printf("front-end, anchor refinement %s: %zu of %zu tracks after %d frames, median error %.3f px, p90 %.3f\n",
                 on ? "on " : "off", e.size(), first.size(), kFrames - 1, medians[on], test::percentile(e, 0.9));

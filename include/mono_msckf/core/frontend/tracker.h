@@ -17,12 +17,11 @@
 namespace mono_msckf {
 
 struct KltOptions {
-  // Square search window at every level. 15, not 21: KLT only has to bring a point into the anchor
-  // refinement's basin (its 21 px template sets the final position). On 12 renders (60 s, 4 motions
-  // x 3 seeds) 15 px gave a mean ATE of 0.0068 m against 0.0071 m at 21 px (hard renders 0.0345 vs
-  // 0.0340 m, calibration-error renders 0.0075 vs 0.0073 m) with 18-26 % less CPU time; 13 and 11 px
-  // cost little less and tracked the hard renders worse (README, "Offline speed").
-  int window_px = 15;
+  // Square search window at every level. 21, not the cheaper 15: on the full-length renders (4
+  // motions x 3 seeds) 15, 17 and 19 px gave a mean ATE of 0.0123-0.0125 m against 0.0112 m at
+  // 21 px, and 15 px kept 53 of 112 tracks through a 27 % zoom against 61 (test_frontend_anchor),
+  // for 11 % fewer instructions in the whole runner (callgrind, 300 frames).
+  int window_px = 21;
   int pyramid_levels = 3;         // levels including the full-resolution one (OpenCV maxLevel = levels - 1)
   int max_iterations = 30;
   double epsilon_px = 0.01;       // stop when an iteration moves less than this
