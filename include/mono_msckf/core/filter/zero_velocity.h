@@ -26,7 +26,14 @@ struct ZeroVelocityOptions {
   int min_tracked_features = 20;      // fewer: the image cannot tell
   double velocity_std_m_s = 0.01;     // measurement noise of v = 0 (vibration, KLT noise)
   double chi2_multiplier = 1.0;       // gate: v' S^-1 v < multiplier * chi2_0.95(3)
-  int persist_frames = 10;            // still frames refused in a row before a softened update
+  // Still frames refused in a row before a softened update. 3, not 10: on the full-length V1_02
+  // render of seed 1 the platform wobbles by millimetres between the still start and take-off, the
+  // gate refused the update, and each 10-frame wait let the filter drift on the IMU alone (5 cm in
+  // 0.7 s, no parallax for any visual update): ATE 0.0158 m at 10, 0.0115 at 5, 0.0097 at 3,
+  // 0.0090 at 2, 0.0092 at 1. The other 11 full-length runs and the 60 s exact and
+  // calibration-error renders were unchanged to the last digit; the 8 hard renders went
+  // 0.0340 -> 0.0335 m. 3 keeps a single refused frame refused.
+  int persist_frames = 3;
 };
 // Keys (under estimator/zupt_) and checks (config/option_list.h).
 const OptionList<ZeroVelocityOptions>& zeroVelocityOptionList();
