@@ -11,8 +11,9 @@
 // nodelets); --serial runs them one after the other (the same results, for timing comparisons).
 // --opencv-threads N (default 1; 0: OpenCV's own default, one per core): the runner's own threads
 // (decoding, front-end, back-end) already fill a 2-core machine, and OpenCV's pool workers then
-// only compete with them: on V1_02's 60 s render, 1 thread ran 9.3x real time and 2 threads 7.6x,
-// with 19 % less CPU (README, "Offline speed"). The results do not depend on it.
+// only compete with them: six alternating pairs on V1_02's 60 s render gave 1.01-1.20x the
+// real-time factor of the pool and 9 % less CPU time (docs/ros.md, "Offline speed"). The results
+// do not depend on it.
 // --start-s S skips the first S seconds of the input (images and IMU), as if the recording had
 // started there: a flying start when the sequence is in motion by then.
 // --features-out CSV writes every feature observation the front-end output (image stamp, track id,
