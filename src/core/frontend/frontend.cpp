@@ -141,7 +141,12 @@ bool Frontend::checkTime(double t_s, std::string* warning) const {
 
 void Frontend::prepare(const cv::Mat& image, PreparedImage* out) const {
   const StopWatch total;
-  *out = PreparedImage();
+  // Everything reset but the pyramid and ORB buffers, which are rebuilt in place (used only when usable).
+  out->accepted = out->usable = false;
+  out->warning.clear();
+  out->gray.release();  // may share the pixels of an older frame still held elsewhere
+  out->mean = out->stddev = 0.0;
+  out->pyramid_ms = out->orb_ms = out->total_ms = 0.0;
   std::string* warning = &out->warning;
   if (image.empty()) {
     appendWarning(warning, "empty image: frame dropped");
@@ -202,9 +207,8 @@ void Frontend::prepare(const cv::Mat& image, PreparedImage* out) const {
 }
 
 bool Frontend::process(const cv::Mat& image, double t_s, FeatureFrame* out, std::string* warning) {
-  PreparedImage prepared;
-  prepare(image, &prepared);
-  return process(std::move(prepared), t_s, out, warning);
+  prepare(image, &spare_);
+  return process(std::move(spare_), t_s, out, warning);
 }
 
 bool Frontend::process(PreparedImage&& image, double t_s, FeatureFrame* out, std::string* warning) {
@@ -232,11 +236,12 @@ bool Frontend::process(PreparedImage&& image, double t_s, FeatureFrame* out, std
     return true;
   }
 
+  // Swaps, not moves: the caller's PreparedImage gets the buffers of the frame before the last back.
   gray_ = image.gray;
-  cur_pyramid_ = std::move(image.pyramid);
+  std::swap(cur_pyramid_, image.pyramid);
   frame.timings.track_ms += image.pyramid_ms;
   if (options_.orb_gate.enabled) {
-    orb_.use(std::move(image.orb));
+    orb_.use(&image.orb);
     frame.timings.orb_gate_ms += image.orb_ms;
   }
 

@@ -64,8 +64,10 @@ struct DebugTrack {
 // The part of a frame's work that needs the image alone: the checks that need no history, gray
 // conversion, the quality statistics, equalization, the KLT pyramid and the ORB integral image.
 // Frontend::prepare() reads only options and calibration, so a pipeline may prepare frame k+1 on
-// another thread while process() tracks frame k (the offline runner does: ~15 % of the
-// front-end's instructions leave its thread).
+// another thread while process() tracks frame k (the offline runner does: 17 % of the front-end
+// thread's instructions leave it). process() hands the buffers of an older frame back in the
+// PreparedImage, and prepare() reuses them when their sizes fit: one PreparedImage used frame after
+// frame allocates nothing.
 struct PreparedImage {
   bool accepted = false;          // false: refused, `warning` says why
   std::string warning;            // why refused, or what was done (colour converted); empty if nothing
@@ -154,6 +156,7 @@ class Frontend {
   std::vector<Track> tracks_;
   std::uint64_t next_id_ = 1;
   FrontendDebug debug_;
+  PreparedImage spare_;  // process(image)'s PreparedImage, its buffers reused from frame to frame
 };
 
 // A BGR debug image: tracks coloured by their fate in the last frame (green: ORB inlier, yellow:

@@ -94,13 +94,13 @@ class OrbExtractor {
   // gray: 8-bit single channel. Pads (reflect) so that points up to the image edge get descriptors,
   // and builds the integral image.
   void prepare(const cv::Mat& gray) {
-    OrbImage image;
-    prepareImage(gray, &image);
-    use(std::move(image));
+    prepareImage(gray, &spare_);
+    use(&spare_);
   }
-  // The two halves of prepare(): the first reads only this extractor's settings.
+  // The two halves of prepare(): the first reads only this extractor's settings (and reuses *out's
+  // buffers when their sizes fit); use() takes the image and hands back the previous one's buffers.
   void prepareImage(const cv::Mat& gray, OrbImage* out) const;
-  void use(OrbImage&& image) { image_ = std::move(image); }
+  void use(OrbImage* image) { std::swap(image_, *image); }
   // Descriptor at a sub-pixel point (rounded to the nearest pixel), pattern turned by the patch's
   // intensity-centroid orientation when `steer` was set, else upright. False outside the image.
   bool compute(const cv::Point2f& px, OrbDescriptor* d) const;
@@ -124,6 +124,7 @@ class OrbExtractor {
   // read ~77,000 boxes, the image has ~410,000 pixels (callgrind: boxFilter 11x the instructions
   // of the integral).
   OrbImage image_;
+  OrbImage spare_;  // prepare()'s buffers, reused from image to image
 };
 
 }  // namespace mono_msckf
