@@ -62,6 +62,7 @@ struct Estimator::Impl {
       : opt(o),
         propagator(o.propagator),
         imu(o.imu_buffer_capacity, o.max_abs_gyro_rad_s, o.max_abs_accel_m_s2),
+        imu_noise(o.imu_noise),
         init(o.static_init, o.propagator.gravity_in_w),
         dynamic(dynamicInitOptions(o), o.extrinsics),
         features(o.max_map_features),
@@ -78,6 +79,8 @@ struct Estimator::Impl {
     noise.reset();  // a new start begins at the configured noise again
     upd.sigma2 = noise.sigma2();
     imu.clear();
+    imu_noise.reset();
+    propagator.setNoise(opt.propagator.noise);
     init.reset();
     features.clear();
     pending.clear();
@@ -170,6 +173,7 @@ struct Estimator::Impl {
     else out->P_imu.setZero();
     out->clones = static_cast<int>(state.clones.size());
     out->pixel_noise_px = noise.sigmaPx();
+    out->imu_noise = propagator.options().noise;
   }
 
   bool processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
@@ -208,6 +212,7 @@ struct Estimator::Impl {
   EstimatorOptions opt;
   ImuPropagator propagator;
   ImuBuffer imu;
+  ImuNoiseMeter imu_noise;  // the propagator's densities follow it frame by frame
   StaticInitializer init;
   DynamicInitializer dynamic;
   std::deque<FeatureFrame> dynamic_window;  // the frames of the last dynamic_init.max_window_s
@@ -330,6 +335,7 @@ bool Estimator::Impl::tryDynamicInit(const FeatureFrame& f, EstimatorOutput* out
     if (f.t_s - w.t_s <= dynamic_window_s + 1e-6) window.push_back(w);
   DynamicInitResult r;
   const auto t0 = Clock::now();
+  dynamic.setImuNoise(imu_noise.inUse(opt.propagator.noise));
   const bool ok = dynamic.tryInitialize(window, imu, &r, &dynamic_why, dynamic_window_s);
   out->timings.dynamic_init_ms = msSince(t0);
   if (!ok) {
@@ -581,6 +587,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   const auto t_total = Clock::now();
   auto t0 = Clock::now();
   std::string why;
+  propagator.setNoise(imu_noise.inUse(opt.propagator.noise));
   if (!propagateTo(propagator, imu, imuTime(f), &state, &why)) {
     // The state cannot move past an IMU gap: the filter has lost track of time.
     diverged = true;
@@ -742,6 +749,7 @@ bool Estimator::addImu(const ImuSample& s, std::string* warning) {
     setWarning(warning, toString(r));
     return false;
   }
+  m.imu_noise.add(s);
   if (m.initialized && !m.diverged && had && prev.t_s >= m.fast.t_s) {
     m.propagator.propagate(prev, s, &m.fast, nullptr, nullptr);
   }

@@ -27,7 +27,8 @@ const OptionList<EstimatorOptions>& estimatorOptionList() {
         .add("max_abs_gyro_rad_s", &O::max_abs_gyro_rad_s, positive<double>(), "rad/s",
              "readings beyond are sensor faults, dropped")
         .add("max_abs_accel_m_s2", &O::max_abs_accel_m_s2, positive<double>(), "m/s^2",
-             "readings beyond are sensor faults, dropped");
+             "readings beyond are sensor faults, dropped")
+        .nest("imu_noise_", &O::imu_noise, imuNoiseMeterOptionList());
     // Camera-IMU extrinsics (the value itself comes from camera/T_BS or T_cam_imu)
     l.add("estimate_extrinsics", &O::estimate_extrinsics, any<bool>(), "", "estimate them online (in the error state)")
         .add("extrinsic_rot_std_rad", &O::extrinsic_rot_std_rad, positive<double>(), "rad",

@@ -396,6 +396,9 @@ void MsckfNodelet::produceDiagnostics(diagnostic_updater::DiagnosticStatusWrappe
   stat.add("position std m", have_output_ ? last_output_.health_stats.pos_std_m : 0.0);
   stat.add("image noise px (in use)",
            have_output_ ? last_output_.pixel_noise_px : config_.estimator.pixel_noise_std_px);
+  const ImuNoise& imu_noise = have_output_ ? last_output_.imu_noise : config_.estimator.propagator.noise;
+  stat.add("gyro noise density (in use)", imu_noise.gyro_noise_density);
+  stat.add("accel noise density (in use)", imu_noise.accel_noise_density);
   // The camera-IMU time offset in force: configured timeshift + online estimate (t_imu = t_cam + shift).
   stat.add("timeshift_cam_imu ms (config + estimate)",
            1e3 * (config_.timeshift_cam_imu_s + (have_output_ ? last_output_.time_offset_s : 0.0)));

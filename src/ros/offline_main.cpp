@@ -454,6 +454,15 @@ class OfflineRun {
       std::printf("image noise: %.3f px per coordinate in use at the end (configured %.3f px, %s)\n",
                   last_initialized_.pixel_noise_px, cfg_.estimator.pixel_noise_std_px,
                   cfg_.estimator.pixel_noise.adaptive ? "measured at start-up, never below the config" : "fixed");
+    if (init_t_ >= 0.0) {
+      const ImuNoise& c = cfg_.estimator.propagator.noise;
+      const ImuNoise& u = last_initialized_.imu_noise;
+      std::printf("IMU noise in use at the end: gyro %.3g rad/s/sqrt(Hz) (%.1fx configured), accel %.3g m/s^2/sqrt(Hz) "
+                  "(%.1fx) (%s)\n",
+                  u.gyro_noise_density, u.gyro_noise_density / c.gyro_noise_density, u.accel_noise_density,
+                  u.accel_noise_density / c.accel_noise_density,
+                  cfg_.estimator.imu_noise.adaptive ? "measured from the samples, never below the config" : "fixed");
+    }
     if (init_t_ < 0.0) std::printf("warning: the filter never initialized (no still scene, no motion it could start from)\n");
     std::printf("frontend ms/frame: median %.2f p95 %.2f | backend ms/frame: median %.2f p95 %.2f (EKF kernels %s)\n",
                 percentile(fe_ms_, 0.5), percentile(fe_ms_, 0.95), percentile(be_ms_, 0.5), percentile(be_ms_, 0.95),

@@ -51,6 +51,7 @@ struct EstimatorOutput {
   double time_offset_std_s = 0.0;                   //   configured timeshift; std 0 when not estimated
   int time_offset_resets = 0;                       // implausible t_d reset to 0 (since construction)
   double pixel_noise_px = 0.0;                      // image noise std in use (filter/pixel_noise.h)
+  ImuNoise imu_noise;                               // IMU densities in use (imu/imu_noise_meter.h)
   Eigen::Matrix<double, 15, 15> P_imu;              // IMU error-state covariance [dth dv dp dbg dba]
   int features_used = 0;                            // in this frame's update
   std::vector<Vec3> points_in_w;                    // points triangulated this frame

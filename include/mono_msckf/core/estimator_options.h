@@ -14,6 +14,7 @@
 #include "mono_msckf/core/filter/triangulate.h"
 #include "mono_msckf/core/filter/window.h"
 #include "mono_msckf/core/filter/zero_velocity.h"
+#include "mono_msckf/core/imu/imu_noise_meter.h"
 #include "mono_msckf/core/imu/propagator.h"
 #include "mono_msckf/core/init/dynamic_init.h"
 #include "mono_msckf/core/init/static_init.h"
@@ -33,6 +34,8 @@ struct EstimatorOptions {
   std::size_t imu_buffer_capacity = 4000;       // samples (20 s at 200 Hz), oldest dropped first
   double max_abs_gyro_rad_s = 35.0;             // readings beyond are sensor faults
   double max_abs_accel_m_s2 = 200.0;
+  ImuNoiseMeterOptions imu_noise;               // densities raised to what a vibrating IMU shows
+                                                //   (imu/imu_noise_meter.h)
 
   // --- Camera-IMU extrinsics --------------------------------------------------------------------
   Extrinsics extrinsics;                        // q_b_c, p_c_in_b (EuRoC T_BS semantics)

@@ -152,8 +152,10 @@ std::string PropagatorOptions::validate() const {
   return e;
 }
 
-ImuPropagator::ImuPropagator(const PropagatorOptions& options) : options_(options) {
-  const ImuNoise& n = options_.noise;
+ImuPropagator::ImuPropagator(const PropagatorOptions& options) : options_(options) { setNoise(options_.noise); }
+
+void ImuPropagator::setNoise(const ImuNoise& n) {
+  options_.noise = n;
   noise_diag_ << Vec3::Constant(n.gyro_noise_density * n.gyro_noise_density),
       Vec3::Constant(n.accel_noise_density * n.accel_noise_density), Vec3::Zero(),
       Vec3::Constant(n.gyro_random_walk * n.gyro_random_walk),

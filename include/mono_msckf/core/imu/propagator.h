@@ -76,6 +76,8 @@ class ImuPropagator {
   Mat15 bridgedProcessNoise(const Mat15& Phi, double dt) const;
 
   const PropagatorOptions& options() const { return options_; }
+  // Propagates with these densities from now on (imu/imu_noise_meter.h raises them on vibration).
+  void setNoise(const ImuNoise& noise);
 
  private:
   PropagatorOptions options_;

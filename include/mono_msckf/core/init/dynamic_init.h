@@ -109,6 +109,8 @@ class DynamicInitializer {
  public:
   DynamicInitializer(const DynamicInitOptions& opt, const Extrinsics& extrinsics);
   const DynamicInitOptions& options() const { return opt_; }
+  // The densities the pre-integration weighs the IMU with from the next attempt on (imu/imu_noise_meter.h).
+  void setImuNoise(const ImuNoise& noise) { opt_.imu_noise = noise; }
   // Options valid (checked at construction); tryInitialize refuses otherwise.
   bool ok() const { return options_error_.empty(); }
 
