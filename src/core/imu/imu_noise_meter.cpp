@@ -34,27 +34,30 @@ const OptionList<ImuNoiseMeterOptions>& imuNoiseMeterOptionList() {
 
 std::string ImuNoiseMeterOptions::validate() const { return imuNoiseMeterOptionList().errorText(*this); }
 
-ImuNoiseMeter::ImuNoiseMeter(const ImuNoiseMeterOptions& options) : options_(options) { reset(); }
+ImuNoiseMeter::ImuNoiseMeter(const ImuNoiseMeterOptions& options) : options_(options) {
+  scales_[0].tau_s = kShortTauS;
+  scales_[1].tau_s = kFrameTauS;
+  reset();
+}
 
 void ImuNoiseMeter::reset() {
-  ring_.clear();
-  next_ = 0;
-  capacity_ = 0;
-  min_entries_ = 0;
-  since_recompute_ = 0;
-  dirty_ = true;
-  gyro2_ = accel2_ = 0.0;
   have_last_ = false;
+  capacity_ = min_entries_ = 0;
+  for (Scale& sc : scales_) {
+    sc.window.clear();
+    sc.next = 0;
+    sc.dirty = true;
+  }
   restartChain();
 }
 
 void ImuNoiseMeter::restartChain() {
   chain_dt_ = 0.0;
-  per_average_ = 0;
-  in_group_ = 0;
-  averages_ = 0;
-  sum_gyro_.setZero();
-  sum_accel_.setZero();
+  since_recompute_ = 0;
+  for (Scale& sc : scales_) {
+    sc.samples = 0;
+    sc.sum.setZero();
+  }
 }
 
 void ImuNoiseMeter::add(const ImuSample& s) {
@@ -70,83 +73,88 @@ void ImuNoiseMeter::add(const ImuSample& s) {
     restartChain();
     return;
   }
-  if (per_average_ == 0) {
+  if (chain_dt_ == 0.0) {
     chain_dt_ = dt;
-    per_average_ = std::clamp(static_cast<int>(std::lround(kMeterTauS / dt)), 1, 50);
-    // The window holds window_s of differences at this rate; min_window_s of them are needed.
-    const double per_entry_s = per_average_ * dt;
-    min_entries_ = std::max<std::size_t>(8, static_cast<std::size_t>(std::lround(options_.min_window_s / per_entry_s)));
-    const std::size_t cap =
-        std::max(min_entries_, static_cast<std::size_t>(std::lround(options_.window_s / per_entry_s)));
-    if (cap != capacity_) {
-      capacity_ = cap;
-      ring_.clear();
-      next_ = 0;
-      dirty_ = true;
+    // Each scale's samples per mean, and the windows' sizes, at this rate (kept while it holds).
+    const std::size_t cap = std::max<std::size_t>(8, static_cast<std::size_t>(std::lround(options_.window_s / dt)));
+    const std::size_t need = std::max<std::size_t>(8, static_cast<std::size_t>(std::lround(options_.min_window_s / dt)));
+    for (Scale& sc : scales_) {
+      const int m = std::clamp(static_cast<int>(std::lround(sc.tau_s / dt)), 1, 100);
+      if (m != sc.m || cap != capacity_) {
+        sc.window.clear();
+        sc.next = 0;
+        sc.dirty = true;
+      }
+      sc.m = m;
+      sc.prefix.assign(3 * m + 1, Vec6::Zero());
     }
+    capacity_ = std::max(cap, need);
+    min_entries_ = need;
   } else if (dt > 1.5 * chain_dt_ || dt < chain_dt_ / 1.5) {
-    restartChain();  // a gap or a new rate: averages across it would not be comparable
+    restartChain();  // a gap or a new rate: means across it would not be comparable
     return;
   }
-  if (in_group_ == 0) group_t0_ = s.t_s - dt;
-  sum_gyro_ += s.gyro_rad_s;
-  sum_accel_ += s.accel_m_s2;
-  if (++in_group_ < per_average_) return;
-  const double tau = s.t_s - group_t0_;
-  addAverage(sum_gyro_ / per_average_, sum_accel_ / per_average_, tau);
-  in_group_ = 0;
-  sum_gyro_.setZero();
-  sum_accel_.setZero();
-}
-
-void ImuNoiseMeter::addAverage(const Vec3& gyro, const Vec3& accel, double tau) {
-  if (averages_ >= 2) {
-    const Vec3 dg = gyro - 2.0 * gyro_prev_[1] + gyro_prev_[0];
-    const Vec3 da = accel - 2.0 * accel_prev_[1] + accel_prev_[0];
-    Entry e;
-    for (int i = 0; i < 3; ++i) {
-      e.v[i] = dg[i] * dg[i] * tau / 6.0;
-      e.v[3 + i] = da[i] * da[i] * tau / 6.0;
-    }
-    if (ring_.size() < capacity_) {
-      ring_.push_back(e);
-    } else {
-      ring_[next_] = e;
-      next_ = (next_ + 1) % capacity_;
-    }
-    if (++since_recompute_ >= kRecomputeEvery) {
-      since_recompute_ = 0;
-      dirty_ = true;
-    }
+  Vec6 x;
+  x << s.gyro_rad_s, s.accel_m_s2;
+  for (Scale& sc : scales_) addToScale(x, &sc);
+  if (++since_recompute_ >= kRecomputeEvery) {
+    since_recompute_ = 0;
+    for (Scale& sc : scales_) sc.dirty = true;
   }
-  gyro_prev_[0] = gyro_prev_[1];
-  accel_prev_[0] = accel_prev_[1];
-  gyro_prev_[1] = gyro;
-  accel_prev_[1] = accel;
-  ++averages_;
 }
 
-void ImuNoiseMeter::recompute() const {
-  dirty_ = false;
-  gyro2_ = accel2_ = 0.0;
-  if (ring_.empty()) return;
-  const std::size_t n = ring_.size();
+void ImuNoiseMeter::addToScale(const Vec6& x, Scale* sc) {
+  const std::size_t len = sc->prefix.size();  // 3m + 1
+  sc->sum += x;
+  sc->prefix[sc->samples % len] = sc->sum;
+  ++sc->samples;
+  if (sc->samples < len) return;
+  // d = mean(k-m, k] - 2 mean(k-2m, k-m] + mean(k-3m, k-2m] = (S_k - 3 S_k-m + 3 S_k-2m - S_k-3m) / m
+  const std::size_t k = sc->samples - 1;
+  const std::size_t m = static_cast<std::size_t>(sc->m);
+  const Vec6 d = (sc->prefix[k % len] - 3.0 * sc->prefix[(k - m) % len] + 3.0 * sc->prefix[(k - 2 * m) % len] -
+                  sc->prefix[(k - 3 * m) % len]) /
+                 static_cast<double>(m);
+  const double tau = m * chain_dt_;
+  const Vec6 v = d.cwiseAbs2() * (tau / 6.0);
+  if (sc->window.size() < capacity_) {
+    sc->window.push_back(v);
+  } else {
+    sc->window[sc->next] = v;
+    sc->next = (sc->next + 1) % capacity_;
+  }
+}
+
+bool ImuNoiseMeter::scaleReady(const Scale& sc) const { return !sc.window.empty() && sc.window.size() >= min_entries_; }
+
+void ImuNoiseMeter::recompute(const Scale& sc) const {
+  sc.dirty = false;
+  const std::size_t n = sc.window.size();
   scratch_.resize(n);
   double sum[2] = {0.0, 0.0};
   for (int axis = 0; axis < 6; ++axis) {
-    for (std::size_t k = 0; k < n; ++k) scratch_[k] = ring_[k].v[axis];
+    for (std::size_t k = 0; k < n; ++k) scratch_[k] = sc.window[k][axis];
     std::nth_element(scratch_.begin(), scratch_.begin() + n / 2, scratch_.end());
     sum[axis / 3] += scratch_[n / 2] / kMedianOfChi2Dof1;
   }
-  gyro2_ = sum[0] / 3.0;
-  accel2_ = sum[1] / 3.0;
+  sc.gyro2 = sum[0] / 3.0;
+  sc.accel2 = sum[1] / 3.0;
+}
+
+bool ImuNoiseMeter::measuredAt(double tau_s, double* gyro_density, double* accel_density) const {
+  const Scale& sc = tau_s < 0.5 * (kShortTauS + kFrameTauS) ? scales_[0] : scales_[1];
+  if (!scaleReady(sc)) return false;
+  if (sc.dirty) recompute(sc);
+  *gyro_density = std::sqrt(sc.gyro2);
+  *accel_density = std::sqrt(sc.accel2);
+  return true;
 }
 
 bool ImuNoiseMeter::measured(double* gyro_density, double* accel_density) const {
-  if (ring_.empty() || ring_.size() < min_entries_) return false;
-  if (dirty_) recompute();
-  *gyro_density = std::sqrt(gyro2_);
-  *accel_density = std::sqrt(accel2_);
+  double g0, a0, g1, a1;
+  if (!measuredAt(kShortTauS, &g0, &a0) || !measuredAt(kFrameTauS, &g1, &a1)) return false;
+  *gyro_density = std::min(g0, g1);
+  *accel_density = std::min(a0, a1);
   return true;
 }
 
