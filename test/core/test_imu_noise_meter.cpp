@@ -55,6 +55,15 @@ ImuNoise configured() {
   return n;
 }
 
+// A meter fed `seconds` of the swinging vehicle with noise `factor` x the configured densities.
+ImuNoiseMeter fedMeter(const ImuNoiseMeterOptions& o, double factor, double seconds, unsigned seed) {
+  std::mt19937 rng(seed);
+  ImuNoiseMeter m(o);
+  const double g = factor * configured().gyro_noise_density, a = factor * configured().accel_noise_density;
+  for (int k = 0; k < static_cast<int>(seconds * kRate); ++k) m.add(sample(k, g, a, &rng));
+  return m;
+}
+
 }  // namespace
 
 TEST(ImuNoiseMeter, ReadsTheWhiteNoiseDensityThroughStrongMotion) {
@@ -166,13 +175,9 @@ TEST(ImuNoiseMeter, WindowOfOneSecondScattersLittleAndFollowsAChange) {
 }
 
 TEST(ImuNoiseMeter, CappedAtMaxFactor) {
-  std::mt19937 rng(11);
   ImuNoiseMeterOptions o;
   o.max_factor = 5.0;
-  ImuNoiseMeter m(o);
-  const double g = 20.0 * configured().gyro_noise_density, a = 20.0 * configured().accel_noise_density;
-  for (int k = 0; k < 5 * 200; ++k) m.add(sample(k, g, a, &rng));
-  const ImuNoise u = m.inUse(configured());
+  const ImuNoise u = fedMeter(o, 20.0, 5.0, 11).inUse(configured());
   EXPECT_DOUBLE_EQ(u.gyro_noise_density, 5.0 * configured().gyro_noise_density);
   EXPECT_DOUBLE_EQ(u.accel_noise_density, 5.0 * configured().accel_noise_density);
 }
