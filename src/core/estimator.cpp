@@ -80,6 +80,7 @@ struct Estimator::Impl {
     upd.sigma2 = noise.sigma2();
     imu.clear();
     imu_noise.reset();
+    meter_fed_t = -1e300;
     propagator.setNoise(opt.propagator.noise);
     init.reset();
     features.clear();
@@ -176,6 +177,17 @@ struct Estimator::Impl {
     out->imu_noise = propagator.options().noise;
   }
 
+  // The meter takes the buffered IMU up to t_s only: its reading at a frame must not depend on how
+  // far the IMU stream has run ahead of the images (the nodelet and the offline runner: one run).
+  void feedImuNoiseMeter(double t_s) {
+    const std::deque<ImuSample>& s = imu.samples();
+    auto it = std::upper_bound(s.begin(), s.end(), meter_fed_t,
+                               [](double t, const ImuSample& x) { return t < x.t_s; });
+    for (; it != s.end() && it->t_s <= t_s; ++it) {
+      imu_noise.add(*it);
+      meter_fed_t = it->t_s;
+    }
+  }
   bool processFrame(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   bool processBeforeInit(const FeatureFrame& f, EstimatorOutput* out, std::string* warning);
   bool tryStaticInit(const FeatureFrame& f, StillStatus st, EstimatorOutput* out, std::string* why);
@@ -213,6 +225,7 @@ struct Estimator::Impl {
   ImuPropagator propagator;
   ImuBuffer imu;
   ImuNoiseMeter imu_noise;  // the propagator's densities follow it frame by frame
+  double meter_fed_t = -1e300;  // the newest sample it has taken
   StaticInitializer init;
   DynamicInitializer dynamic;
   std::deque<FeatureFrame> dynamic_window;  // the frames of the last dynamic_init.max_window_s
@@ -577,6 +590,7 @@ bool Estimator::Impl::processFrame(const FeatureFrame& f, EstimatorOutput* out, 
   *out = EstimatorOutput();
   out->frame_t_s = f.t_s;
   out->frame_processed = true;
+  feedImuNoiseMeter(imuTime(f));
   if (!initialized) return processBeforeInit(f, out, warning);
   if (diverged) {
     out->health = Health::kDiverged;
@@ -749,7 +763,6 @@ bool Estimator::addImu(const ImuSample& s, std::string* warning) {
     setWarning(warning, toString(r));
     return false;
   }
-  m.imu_noise.add(s);
   if (m.initialized && !m.diverged && had && prev.t_s >= m.fast.t_s) {
     m.propagator.propagate(prev, s, &m.fast, nullptr, nullptr);
   }
