@@ -238,6 +238,68 @@ TEST(Frontend, GyroSeededTrackingOfARotatingCamera) {
   }
 }
 
+// A view sliding sideways at a constant 6.6 px per frame, the gyro reading no rotation: the seed
+// with the last unexplained flow (seed_with_last_flow) lands on the feature from the second
+// tracked frame on, so KLT serves nearly every point at full resolution (klt/forward_basin_px);
+// the rotation-only seed is 6.6 px off every time and every point needs the whole pyramid.
+TEST(Frontend, LastFlowSeedsATranslatingView) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  const cv::Mat& base = frames.images.at(0);
+  const cv::Point2f v(6.3f, -2.1f);  // px per frame
+  const int nframes = 10;
+  for (bool flow_seed : {true, false}) {
+    Fixture f;
+    FrontendOptions opt;
+    opt.seed_with_last_flow = flow_seed;
+    Frontend fe(f.cam, f.calib.extrinsics, opt);
+    const double t0 = 100.0, dt = 0.05;
+    for (int i = 0; i <= nframes * 10; ++i) {
+      ImuSample s;
+      s.t_s = t0 + i * 0.005;
+      s.gyro_rad_s = Vec3::Zero();
+      s.accel_m_s2 = Vec3(0, 0, 9.81);
+      fe.addImu(s);
+    }
+    std::map<std::uint64_t, std::pair<int, cv::Point2f>> first;  // id -> (frame, px)
+    std::vector<double> errors;
+    int points = 0, full_pyramid = 0;
+    for (int k = 0; k < nframes; ++k) {
+      cv::Mat img;
+      const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, k * v.x, 0, 1, k * v.y);
+      cv::warpAffine(base, img, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+      FeatureFrame out;
+      std::string warning;
+      ASSERT_TRUE(fe.process(img, t0 + k * dt, &out, &warning)) << warning;
+      if (k >= 2) {
+        points += fe.kltStats().points;
+        full_pyramid += fe.kltStats().forward_full_pyramid;
+      }
+      for (const auto& o : out.features) {
+        const cv::Point2f px(o.px.x(), o.px.y());
+        const auto it = first.find(o.id);
+        if (it == first.end()) {
+          first[o.id] = {k, px};
+          continue;
+        }
+        const cv::Point2f truth = it->second.second + static_cast<float>(k - it->second.first) * v;
+        errors.push_back(std::hypot(truth.x - px.x, truth.y - px.y));
+      }
+    }
+    std::printf("[measured] view sliding 6.6 px/frame, %s: %d of %d points tracked forward through the whole "
+                "pyramid (frames 2-9), position error median %.3f px, p95 %.3f px over %zu observations\n",
+                flow_seed ? "seeded with the last flow" : "rotation-only seed", full_pyramid, points,
+                test::percentile(errors, 0.5), test::percentile(errors, 0.95), errors.size());
+    ASSERT_GT(points, 500);
+    EXPECT_LT(test::percentile(errors, 0.5), 0.1);
+    EXPECT_LT(test::percentile(errors, 0.95), 0.5);
+    if (flow_seed)
+      EXPECT_LT(full_pyramid, points / 5);
+    else
+      EXPECT_EQ(full_pyramid, points);
+  }
+}
+
 TEST(Frontend, BadInputWarnsAndNeverCrashes) {
   MONO_MSCKF_REQUIRE_EUROC_DATA();
   Fixture f;

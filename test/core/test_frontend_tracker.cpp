@@ -33,8 +33,9 @@ cv::Mat addNoise(const cv::Mat& img, double sigma, unsigned seed) {
   return out;
 }
 
+// fine_first: every seed is marked trusted (KltTracker::track); klt_stats: the tracker's stats.
 TrackStats trackWarp(const cv::Mat& base, const CameraModel& cam, const Mat3& R_c0_c1, bool seeded,
-                     const KltOptions& kopt, unsigned seed) {
+                     const KltOptions& kopt, unsigned seed, bool fine_first = false, KltStats* klt_stats = nullptr) {
   const cv::Mat src = addNoise(base, 2.0, seed);
   cv::Mat valid;
   const cv::Mat dst = test::warpByRotation(base, cam, R_c0_c1, 2.0, seed + 1, &valid);
@@ -51,7 +52,9 @@ TrackStats trackWarp(const cv::Mat& base, const CameraModel& cam, const Mat3& R_
   std::vector<cv::Point2f> pred, out;
   predictWithRotation(cam, R_c0_c1, pts, &pred);
   std::vector<unsigned char> ok;
-  klt.track(p0, p1, dst.size(), pts, seeded ? &pred : nullptr, &out, &ok);
+  const std::vector<unsigned char> trusted(pts.size(), 1);
+  klt.track(p0, p1, dst.size(), pts, seeded ? &pred : nullptr, &out, &ok, fine_first ? &trusted : nullptr);
+  if (klt_stats) *klt_stats = klt.lastStats();
   TrackStats s;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     cv::Point2f truth;
@@ -174,4 +177,47 @@ TEST(KltTracker, LevelLimitedBackwardCheckKeepsWhatTheFullCheckKeeps) {
   const double wrong_share_full = static_cast<double>(wrong_full) / (correct_full + wrong_full);
   const double wrong_share_limited = static_cast<double>(wrong_limited) / (correct_limited + wrong_limited);
   EXPECT_LE(wrong_share_limited, 1.1 * wrong_share_full);
+}
+
+// Trusted seeds go forward at full resolution first (forward_basin_px): seeded by the rotation,
+// the tracks must be as correct as through the whole pyramid, and most points must skip it.
+TEST(KltTracker, FineFirstForwardPassKeepsWhatTheFullPyramidKeeps) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_EQ(frames.images.size(), 1u);
+  const CameraModel cam = test::eurocCalibration().cameraModel();
+  const KltOptions kopt;
+  ASSERT_GT(kopt.forward_basin_px, 0.0) << "the default passes trusted seeds at full resolution first";
+  const Vec3 axes[] = {Vec3(0.1, 1.0, 0.05), Vec3(1.0, 0.2, 0.1), Vec3(0.6, -0.7, 0.3)};
+  int correct_full = 0, wrong_full = 0, correct_fine = 0, wrong_fine = 0, points = 0, full_pyramid = 0;
+  std::vector<double> err_full, err_fine;
+  unsigned seed = 500;
+  for (double deg : {0.5, 1.5, 3.0}) {
+    for (const Vec3& axis : axes) {
+      const Mat3 R = expSO3(axis.normalized() * deg * M_PI / 180.0);
+      seed += 2;
+      const TrackStats f = trackWarp(frames.images[0], cam, R, true, kopt, seed);
+      KltStats klt;
+      const TrackStats l = trackWarp(frames.images[0], cam, R, true, kopt, seed, true, &klt);
+      correct_full += f.correct;
+      wrong_full += f.tracked - f.correct;
+      correct_fine += l.correct;
+      wrong_fine += l.tracked - l.correct;
+      err_full.insert(err_full.end(), f.errors_px.begin(), f.errors_px.end());
+      err_fine.insert(err_fine.end(), l.errors_px.begin(), l.errors_px.end());
+      points += klt.points;
+      full_pyramid += klt.forward_full_pyramid;
+    }
+  }
+  std::printf("[measured] gyro-seeded forward pass through the whole pyramid: %d correct, %d wrong kept (median "
+              "error %.3f px); full resolution first: %d correct, %d wrong kept (median %.3f px), %d of %d points "
+              "through the pyramid again\n",
+              correct_full, wrong_full, test::percentile(err_full, 0.5), correct_fine, wrong_fine,
+              test::percentile(err_fine, 0.5), full_pyramid, points);
+  EXPECT_GE(correct_fine, correct_full * 99 / 100);
+  const double wrong_share_full = static_cast<double>(wrong_full) / (correct_full + wrong_full);
+  const double wrong_share_fine = static_cast<double>(wrong_fine) / (correct_fine + wrong_fine);
+  EXPECT_LE(wrong_share_fine, 1.1 * wrong_share_full + 1e-3);
+  EXPECT_LE(test::percentile(err_fine, 0.5), test::percentile(err_full, 0.5) + 0.01);
+  EXPECT_LT(full_pyramid, points / 4);
 }

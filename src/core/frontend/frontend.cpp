@@ -57,6 +57,9 @@ const OptionList<FrontendOptions>& frontendOptionList() {
              "CLAHE contrast limit (only with equalization: clahe)")
         .add("use_gyro_prediction", &O::use_gyro_prediction, checks::any<bool>(), "",
              "seed KLT with the gyro-predicted feature position")
+        .add("seed_with_last_flow", &O::seed_with_last_flow, checks::any<bool>(), "",
+             "add to the KLT seed the track's last image motion that the gyro rotation did not explain (faster KLT, "
+             "slightly less accurate: docs/ros.md, Offline speed)")
         .add("max_rotation_rad", &O::max_rotation_rad, checks::interval(0.0, true, M_PI, false), "rad",
              "a larger rotation between two frames resets the tracks (the views barely overlap)")
         .add("max_frame_gap_s", &O::max_frame_gap_s, checks::positive<double>(), "s",
@@ -274,7 +277,7 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
     have_rotation = gyroRotation(prev_t_s_, t_s, &R_cprev_ccur);
     if (!have_rotation && (!imu_.empty() || imu_rejected_ > 0))
       appendWarning(warning, "gyro does not cover [" + fmt(prev_t_s_, 15) + ", " + fmt(t_s, 15) +
-                                 "] s: KLT not seeded, RANSAC without rotation");
+                                 "] s: KLT seeded without rotation, RANSAC without rotation");
   }
   if (have_rotation) {
     const double angle = logSO3(R_cprev_ccur).norm();
@@ -288,11 +291,27 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
   }
 
   const std::size_t n = tracks_.size();
-  std::vector<cv::Point2f> prev_px(n), predicted, cur_px;
+  std::vector<cv::Point2f> prev_px(n), rotated, seed, cur_px;
   for (std::size_t i = 0; i < n; ++i) prev_px[i] = tracks_[i].px;
-  if (have_rotation) predictWithRotation(camera_, R_cprev_ccur, prev_px, &predicted);
+  if (have_rotation)
+    predictWithRotation(camera_, R_cprev_ccur, prev_px, &rotated);
+  else
+    rotated = prev_px;
+  seed = rotated;
+  // Trusted seeds (KltTracker's fine_first): a rotation from the gyro and a flow measured at the
+  // last frame. A new track's seed is the rotation alone.
+  std::vector<unsigned char> trusted(n, 0);
+  if (options_.seed_with_last_flow) {
+    const float xmax = static_cast<float>(gray_.cols - 1), ymax = static_cast<float>(gray_.rows - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const cv::Point2f s = rotated[i] + tracks_[i].unexplained_flow;
+      if (!(s.x >= 0.0f && s.y >= 0.0f && s.x <= xmax && s.y <= ymax)) continue;
+      seed[i] = s;
+      trusted[i] = have_rotation && tracks_[i].length >= 2;
+    }
+  }
   std::vector<unsigned char> ok;
-  tracker_.track(prev_pyramid_, cur_pyramid_, gray_.size(), prev_px, have_rotation ? &predicted : nullptr, &cur_px, &ok);
+  tracker_.track(prev_pyramid_, cur_pyramid_, gray_.size(), prev_px, &seed, &cur_px, &ok, &trusted);
   if (options_.anchor.enabled) {
     for (std::size_t i = 0; i < n; ++i) {
       if (!ok[i]) continue;
@@ -371,6 +390,7 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
     d.status = gate == GateResult::kInlier ? DebugTrack::Status::kInlier : DebugTrack::Status::kAmbiguousInlier;
     debug_.tracks.push_back(d);
     max_disp = std::max(max_disp, static_cast<double>(std::hypot(d.cur_px.x - t.px.x, d.cur_px.y - t.px.y)));
+    t.unexplained_flow = d.cur_px - rotated[alive[k]];
     t.px = d.cur_px;
     t.uv_norm = x_cur[k];
     ++t.length;

@@ -27,6 +27,9 @@ const OptionList<KltOptions>& kltOptionList() {
         .add("fb_basin_px", &O::fb_basin_px, checks::atLeast(0.0), "px",
              "backward pass through the fewest pyramid levels 0..L whose reach fb_basin_px * 2^L covers the "
              "point's forward move from its seed; 0: always all levels")
+        .add("forward_basin_px", &O::forward_basin_px, checks::atLeast(0.0), "px",
+             "forward pass at full resolution first; a point failing there or landing further than this from "
+             "its seed is tracked again through the whole pyramid; 0: always the whole pyramid")
         .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped")
         .rule("fb_threshold_px > 0 when forward_backward is on", [](const O& o) {
           return !o.forward_backward || (std::isfinite(o.fb_threshold_px) && o.fb_threshold_px > 0.0)
@@ -53,25 +56,20 @@ void KltTracker::buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid
 void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
                        const cv::Size& image_size, const std::vector<cv::Point2f>& prev_px,
                        const std::vector<cv::Point2f>* predicted_px, std::vector<cv::Point2f>* cur_px,
-                       std::vector<unsigned char>* ok) const {
+                       std::vector<unsigned char>* ok, const std::vector<unsigned char>* fine_first) const {
   const std::size_t n = prev_px.size();
   ok->assign(n, 0);
   cur_px->clear();
   if (n == 0) return;
+  stats_ = KltStats();
+  stats_.points = static_cast<int>(n);
   const cv::Size win(options_.window_px, options_.window_px);
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
                               options_.epsilon_px);
   const int max_level = options_.pyramid_levels - 1;
-  int flags = 0;
-  if (predicted_px && predicted_px->size() == n) {
-    *cur_px = *predicted_px;
-    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
-  } else {
-    *cur_px = prev_px;
-    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
-  }
-  cv::calcOpticalFlowPyrLK(prev_pyramid, cur_pyramid, prev_px, *cur_px, status_, err_, win, max_level, crit, flags,
-                           options_.min_eig_threshold);
+  *cur_px = (predicted_px && predicted_px->size() == n) ? *predicted_px : prev_px;
+  trackForward(prev_pyramid, cur_pyramid, prev_px, fine_first && fine_first->size() == n ? fine_first : nullptr,
+               cur_px);
 
   const float b = static_cast<float>(options_.border_px);
   const float xmax = static_cast<float>(image_size.width - 1) - b;
@@ -124,6 +122,7 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
     int level = 0;
     while (level < max_level && d > options_.fb_basin_px * static_cast<double>(1 << level)) ++level;
     levels[k] = level;
+    if (level == 0) ++stats_.backward_full_resolution;
   }
   for (int level = 0; level <= max_level; ++level) {
     group_fwd_.clear();
@@ -168,6 +167,59 @@ void predictWithRotation(const CameraModel& camera, const Mat3& R_cprev_ccur, co
     // Far outside the image the distortion polynomial is meaningless; keep the old position.
     if (px.x() < -0.5 * w || px.y() < -0.5 * h || px.x() > 1.5 * w || px.y() > 1.5 * h) continue;
     (*predicted_px)[i] = cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
+  }
+}
+
+void KltTracker::trackForward(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
+                              const std::vector<cv::Point2f>& prev_px, const std::vector<unsigned char>* fine_first,
+                              std::vector<cv::Point2f>* cur_px) const {
+  const std::size_t n = prev_px.size();
+  const cv::Size win(options_.window_px, options_.window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                              options_.epsilon_px);
+  const int max_level = options_.pyramid_levels - 1;
+  auto lk = [&](const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to, std::vector<unsigned char>* status,
+                int levels_above_full) {
+    cv::calcOpticalFlowPyrLK(prev_pyramid, cur_pyramid, from, *to, *status, err_, win, levels_above_full, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+  };
+  status_.assign(n, 0);
+  retry_prev_.clear();
+  retry_cur_.clear();
+  retry_idx_.clear();
+  fine_prev_.clear();
+  fine_cur_.clear();
+  fine_idx_.clear();
+  const bool fine = options_.forward_basin_px > 0.0 && max_level > 0 && fine_first;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool f = fine && (*fine_first)[i];
+    (f ? fine_prev_ : retry_prev_).push_back(prev_px[i]);
+    (f ? fine_cur_ : retry_cur_).push_back((*cur_px)[i]);
+    (f ? fine_idx_ : retry_idx_).push_back(i);
+  }
+  if (!fine_idx_.empty()) {
+    seed_ = fine_cur_;
+    lk(fine_prev_, &fine_cur_, &status_retry_, 0);
+    // A point that moved further than the basin may have crossed into another minimum on the way:
+    // only the coarse levels can tell.
+    for (std::size_t k = 0; k < fine_idx_.size(); ++k) {
+      const cv::Point2f moved = fine_cur_[k] - seed_[k];
+      if (status_retry_[k] && std::hypot(moved.x, moved.y) <= options_.forward_basin_px) {
+        (*cur_px)[fine_idx_[k]] = fine_cur_[k];
+        status_[fine_idx_[k]] = 1;
+      } else {
+        retry_prev_.push_back(fine_prev_[k]);
+        retry_cur_.push_back(seed_[k]);
+        retry_idx_.push_back(fine_idx_[k]);
+      }
+    }
+  }
+  stats_.forward_full_pyramid = static_cast<int>(retry_idx_.size());
+  if (retry_idx_.empty()) return;
+  lk(retry_prev_, &retry_cur_, &status_retry_, max_level);
+  for (std::size_t k = 0; k < retry_idx_.size(); ++k) {
+    (*cur_px)[retry_idx_[k]] = retry_cur_[k];
+    status_[retry_idx_[k]] = status_retry_[k];
   }
 }
 

@@ -35,6 +35,15 @@ struct FrontendOptions {
   Equalization equalization = Equalization::kNone;
   double clahe_clip_limit = 2.0;
   bool use_gyro_prediction = true;
+  // The KLT seed adds to the gyro's rotation-only prediction the part of the track's last image
+  // motion that the rotation did not explain (translation and parallax), which changes little over
+  // one frame interval. From the rotation alone a third of the points on the renders land more than
+  // 6 px from their seed, with this one 3 % (V1_02, V1_03 60 s), so the KLT passes at full
+  // resolution (klt/forward_basin_px, fb_basin_px) serve nearly every point: the offline runner
+  // 1.16-1.48x faster (16 alternating runs, 4 renders), CPU time -12 to -28 %. Off by default:
+  // over 44 renders the ATE is 3 % higher on the geometric mean (full-length flights 10 %, better on
+  // 3 of 12), with the same track accuracy but more long tracks that slide (README, "Front-end").
+  bool seed_with_last_flow = false;
   // Larger gyro rotation between two frames: the views barely overlap, tracks are reset.
   double max_rotation_rad = 0.35;        // 20 deg
   // Longer gap between two frames: tracks are reset (the scene may have changed completely).
@@ -109,6 +118,7 @@ class Frontend {
   void reset();
 
   const FrontendDebug& debug() const { return debug_; }
+  const KltStats& kltStats() const { return tracker_.lastStats(); }  // of the last tracked frame
   const FrontendOptions& options() const { return options_; }
   const CameraModel& camera() const { return camera_; }
   std::size_t imuRejected() const { return imu_rejected_; }
@@ -130,6 +140,8 @@ class Frontend {
     double orb_angle_rad = 0.0;  // pattern angle of `descriptor` (OrbOrientation::kGyro)
     AnchorPatch anchor;
     bool reanchor = false;  // take a new anchor at the current frame
+    // The last frame's image motion minus its rotation-only prediction (px); 0 for a new track.
+    cv::Point2f unexplained_flow{0.0f, 0.0f};
   };
 
   bool checkTime(double t_s, std::string* warning) const;

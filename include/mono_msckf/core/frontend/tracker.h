@@ -36,6 +36,16 @@ struct KltOptions {
   // at the same ATE over 12 renders (README, "Offline speed"). On rotation warps of a real frame it
   // keeps 4 % more correct tracks, with the same share of wrong ones (test_frontend_tracker).
   double fb_basin_px = 3.0;
+  // Points whose seed the caller trusts (track()'s fine_first) go forward at full resolution first;
+  // one that fails there, or lands further than forward_basin_px from its seed, is tracked again
+  // through the whole pyramid from its seed. 0: every point through the whole pyramid. Why: each
+  // level costs a full window set-up (bilinear patch and gradients), and seeded with the gyro
+  // rotation plus the track's last unexplained flow (Frontend) about 94 % of the points land
+  // within 3 px of the seed on the renders. Only for trusted seeds: from a seed far off, the full
+  // resolution alone can settle in a wrong minimum near it that the backward check at full
+  // resolution then confirms (test_frontend_tracker: twice the wrong tracks kept, unseeded). The
+  // Frontend trusts seeds only with frontend/seed_with_last_flow (off by default).
+  double forward_basin_px = 3.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
 
   std::string validate() const;  // every bad value, one per line; empty when valid
@@ -43,6 +53,13 @@ struct KltOptions {
 };
 // Keys under frontend/klt/ (config/option_list.h).
 const OptionList<KltOptions>& kltOptionList();
+
+// What the last track() call did, for tests and diagnostics.
+struct KltStats {
+  int points = 0;                  // points given
+  int forward_full_pyramid = 0;    // tracked forward through the whole pyramid (all but the fine-first successes)
+  int backward_full_resolution = 0;  // checked backward at full resolution only (fb_basin_px)
+};
 
 class KltTracker {
  public:
@@ -53,19 +70,32 @@ class KltTracker {
   void buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const;
 
   // Tracks prev_px from prev to cur. predicted_px (same size as prev_px, or null) seeds the search.
-  // ok[i] = 1 when point i was tracked, passed the forward-backward check and lies inside the image.
+  // fine_first (same size, or null: none) marks the points whose seed is trusted to be within a
+  // few pixels (forward_basin_px). ok[i] = 1 when point i was tracked, passed the forward-backward
+  // check and lies inside the image.
   void track(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
              const cv::Size& image_size, const std::vector<cv::Point2f>& prev_px,
              const std::vector<cv::Point2f>* predicted_px, std::vector<cv::Point2f>* cur_px,
-             std::vector<unsigned char>* ok) const;
+             std::vector<unsigned char>* ok, const std::vector<unsigned char>* fine_first = nullptr) const;
 
   const KltOptions& options() const { return options_; }
+  const KltStats& lastStats() const { return stats_; }
 
  private:
+  // Forward pass from the seeds in *cur_px (see forward_basin_px); status_ holds the outcome.
+  void trackForward(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
+                    const std::vector<cv::Point2f>& prev_px, const std::vector<unsigned char>* fine_first,
+                    std::vector<cv::Point2f>* cur_px) const;
+
   KltOptions options_;
+  mutable KltStats stats_;
   // Scratch buffers, reused to avoid per-frame allocations.
   mutable std::vector<cv::Point2f> back_, group_fwd_, group_back_;
   mutable std::vector<std::size_t> group_idx_;
+  mutable std::vector<cv::Point2f> seed_, fine_prev_, fine_cur_, retry_prev_, retry_cur_;
+  mutable std::vector<std::size_t> fine_idx_;
+  mutable std::vector<std::size_t> retry_idx_;
+  mutable std::vector<unsigned char> status_retry_;
   mutable std::vector<unsigned char> status_, status_back_;
   mutable std::vector<int> back_levels_;
   mutable std::vector<float> err_;
