@@ -58,11 +58,11 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
                        const std::vector<cv::Point2f>* predicted_px, std::vector<cv::Point2f>* cur_px,
                        std::vector<unsigned char>* ok, const std::vector<unsigned char>* fine_first) const {
   const std::size_t n = prev_px.size();
+  stats_ = KltStats();
+  stats_.points = static_cast<int>(n);
   ok->assign(n, 0);
   cur_px->clear();
   if (n == 0) return;
-  stats_ = KltStats();
-  stats_.points = static_cast<int>(n);
   const cv::Size win(options_.window_px, options_.window_px);
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
                               options_.epsilon_px);
@@ -183,6 +183,12 @@ void KltTracker::trackForward(const std::vector<cv::Mat>& prev_pyramid, const st
     cv::calcOpticalFlowPyrLK(prev_pyramid, cur_pyramid, from, *to, *status, err_, win, levels_above_full, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
   };
+  const bool fine = options_.forward_basin_px > 0.0 && max_level > 0 && fine_first;
+  if (!fine) {  // every point through the whole pyramid, in place
+    lk(prev_px, cur_px, &status_, max_level);
+    stats_.forward_full_pyramid = static_cast<int>(n);
+    return;
+  }
   status_.assign(n, 0);
   retry_prev_.clear();
   retry_cur_.clear();
@@ -190,9 +196,8 @@ void KltTracker::trackForward(const std::vector<cv::Mat>& prev_pyramid, const st
   fine_prev_.clear();
   fine_cur_.clear();
   fine_idx_.clear();
-  const bool fine = options_.forward_basin_px > 0.0 && max_level > 0 && fine_first;
   for (std::size_t i = 0; i < n; ++i) {
-    const bool f = fine && (*fine_first)[i];
+    const bool f = (*fine_first)[i] != 0;
     (f ? fine_prev_ : retry_prev_).push_back(prev_px[i]);
     (f ? fine_cur_ : retry_cur_).push_back((*cur_px)[i]);
     (f ? fine_idx_ : retry_idx_).push_back(i);
