@@ -41,8 +41,8 @@ struct FrontendOptions {
   // 6 px from their seed, with this one 3 % (V1_02, V1_03 60 s), so the KLT passes at full
   // resolution (klt/forward_basin_px, fb_basin_px) serve nearly every point: the offline runner
   // 1.16-1.48x faster (16 alternating runs, 4 renders), CPU time -12 to -28 %. Off by default:
-  // over 44 renders the ATE is 3 % higher on the geometric mean (full-length flights 10 %, better on
-  // 3 of 12), with the same track accuracy but more long tracks that slide (README, "Front-end").
+  // over 76 renders the ATE is 2 % higher on the geometric mean, over the 20 full-length flights 8 %
+  // (better on 7), with the same track accuracy but more long tracks that slide (README, "Front-end").
   bool seed_with_last_flow = false;
   // Larger gyro rotation between two frames: the views barely overlap, tracks are reset.
   double max_rotation_rad = 0.35;        // 20 deg
