@@ -5,6 +5,8 @@
 
 #include <opencv2/video/tracking.hpp>
 
+#include "mono_msckf/core/frontend/lucas_kanade.h"
+
 namespace mono_msckf {
 
 const OptionList<KltOptions>& kltOptionList() {
@@ -31,6 +33,8 @@ const OptionList<KltOptions>& kltOptionList() {
              "forward pass at full resolution first; a point failing there or landing further than this from "
              "its seed is tracked again through the whole pyramid; 0: always the whole pyramid")
         .add("border_px", &O::border_px, checks::atLeast(0), "px", "tracked points closer than this to the edge are dropped")
+        .add("opencv_lk", &O::opencv_lk, checks::any<bool>(), "",
+             "track with cv::calcOpticalFlowPyrLK instead of the AVX2 kernel (CPUs without AVX2 always do)")
         .rule("fb_threshold_px > 0 when forward_backward is on", [](const O& o) {
           return !o.forward_backward || (std::isfinite(o.fb_threshold_px) && o.fb_threshold_px > 0.0)
                      ? std::string()
@@ -48,6 +52,25 @@ void KltOptions::print(std::ostream& os) const {
   kltOptionList().print(os, *this);
 }
 
+void KltTracker::lucasKanade(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Mat>& to_pyramid,
+                             const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to,
+                             std::vector<unsigned char>* status, int max_level) const {
+  if (!options_.opencv_lk) {
+    LucasKanadeParams p;
+    p.window_px = options_.window_px;
+    p.max_level = max_level;
+    p.max_iterations = options_.max_iterations;
+    p.epsilon_px = options_.epsilon_px;
+    p.min_eig = options_.min_eig_threshold;
+    if (trackLucasKanade(from_pyramid, to_pyramid, from, p, to, status)) return;
+  }
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                              options_.epsilon_px);
+  cv::calcOpticalFlowPyrLK(from_pyramid, to_pyramid, from, *to, *status, err_,
+                           cv::Size(options_.window_px, options_.window_px), max_level, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+}
+
 void KltTracker::buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const {
   cv::buildOpticalFlowPyramid(gray, *pyramid, cv::Size(options_.window_px, options_.window_px),
                               options_.pyramid_levels - 1, true);
@@ -63,9 +86,6 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
   ok->assign(n, 0);
   cur_px->clear();
   if (n == 0) return;
-  const cv::Size win(options_.window_px, options_.window_px);
-  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
-                              options_.epsilon_px);
   const int max_level = options_.pyramid_levels - 1;
   *cur_px = (predicted_px && predicted_px->size() == n) ? *predicted_px : prev_px;
   trackForward(prev_pyramid, cur_pyramid, prev_px, fine_first && fine_first->size() == n ? fine_first : nullptr,
@@ -108,8 +128,7 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
     }
   };
   if (!(options_.fb_basin_px > 0.0) || max_level == 0) {
-    cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, fwd, back_, status_back_, err_, win, max_level, crit,
-                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+    lucasKanade(cur_pyramid, prev_pyramid, fwd, &back_, &status_back_, max_level);
     check(back_, status_back_, idx);
     return;
   }
@@ -135,8 +154,7 @@ void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vect
       group_idx_.push_back(idx[k]);
     }
     if (group_idx_.empty()) continue;
-    cv::calcOpticalFlowPyrLK(cur_pyramid, prev_pyramid, group_fwd_, group_back_, status_back_, err_, win, level, crit,
-                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
+    lucasKanade(cur_pyramid, prev_pyramid, group_fwd_, &group_back_, &status_back_, level);
     check(group_back_, status_back_, group_idx_);
   }
 }
@@ -174,15 +192,9 @@ void KltTracker::trackForward(const std::vector<cv::Mat>& prev_pyramid, const st
                               const std::vector<cv::Point2f>& prev_px, const std::vector<unsigned char>* fine_first,
                               std::vector<cv::Point2f>* cur_px) const {
   const std::size_t n = prev_px.size();
-  const cv::Size win(options_.window_px, options_.window_px);
-  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
-                              options_.epsilon_px);
   const int max_level = options_.pyramid_levels - 1;
   auto lk = [&](const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to, std::vector<unsigned char>* status,
-                int levels_above_full) {
-    cv::calcOpticalFlowPyrLK(prev_pyramid, cur_pyramid, from, *to, *status, err_, win, levels_above_full, crit,
-                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
-  };
+                int levels_above_full) { lucasKanade(prev_pyramid, cur_pyramid, from, to, status, levels_above_full); };
   const bool fine = options_.forward_basin_px > 0.0 && max_level > 0 && fine_first;
   if (!fine) {  // every point through the whole pyramid, in place
     lk(prev_px, cur_px, &status_, max_level);

@@ -47,6 +47,10 @@ struct KltOptions {
   // Frontend trusts seeds only with frontend/seed_with_last_flow (off by default).
   double forward_basin_px = 3.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
+  // cv::calcOpticalFlowPyrLK instead of our AVX2 kernel (lucas_kanade.h), which CPUs without AVX2
+  // use anyway. The kernel is the same algorithm in float instead of fixed point: 3x faster per
+  // call on the renders' frames, and 99.6 % of the points land within 0.05 px of OpenCV's result.
+  bool opencv_lk = false;
 
   std::string validate() const;  // every bad value, one per line; empty when valid
   void print(std::ostream& os) const;
@@ -86,6 +90,11 @@ class KltTracker {
   void trackForward(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,
                     const std::vector<cv::Point2f>& prev_px, const std::vector<unsigned char>* fine_first,
                     std::vector<cv::Point2f>* cur_px) const;
+
+  // One Lucas-Kanade call (cv::calcOpticalFlowPyrLK's contract with an initial flow in *to).
+  void lucasKanade(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Mat>& to_pyramid,
+                   const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to, std::vector<unsigned char>* status,
+                   int max_level) const;
 
   KltOptions options_;
   mutable KltStats stats_;

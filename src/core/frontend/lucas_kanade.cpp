@@ -1,0 +1,239 @@
+#include "mono_msckf/core/frontend/lucas_kanade.h"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+
+#if defined(__x86_64__) || defined(__i386__)
+#define MONO_MSCKF_LK_X86 1
+#include <immintrin.h>
+#endif
+
+namespace mono_msckf {
+
+namespace {
+
+// OpenCV's scale of A and b (FLT_SCALE in its tracker) and its fixed-point image scale (5 bits):
+// b = sum (J - I) * 32 * dI * 2^-20.
+constexpr float kNormalScale = 1.0f / (1 << 20);
+constexpr float kResidualScale = 32.0f / (1 << 20);
+
+// The pyramid's images (even entries) and derivatives (odd entries), each a view into an image with
+// a border of at least `border` pixels on every side.
+bool hasBorders(const std::vector<cv::Mat>& pyramid, int levels, int border) {
+  if (pyramid.size() < static_cast<std::size_t>(2 * levels)) return false;
+  for (int i = 0; i < 2 * levels; ++i) {
+    const cv::Mat& m = pyramid[static_cast<std::size_t>(i)];
+    if (m.empty() || m.type() != (i % 2 == 0 ? CV_8UC1 : CV_16SC2)) return false;
+    cv::Size whole;
+    cv::Point ofs;
+    m.locateROI(whole, ofs);
+    if (ofs.x < border || ofs.y < border || whole.width - ofs.x - m.cols < border ||
+        whole.height - ofs.y - m.rows < border)
+      return false;
+  }
+  return true;
+}
+
+#if defined(MONO_MSCKF_LK_X86)
+
+#define MONO_MSCKF_AVX2 __attribute__((target("avx2,fma")))
+
+MONO_MSCKF_AVX2 inline __m256 loadGray8(const std::uint8_t* p) {
+  return _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+}
+
+// 8 (dx, dy) pairs of a CV_16SC2 row as two float vectors.
+MONO_MSCKF_AVX2 inline void loadDeriv8(const std::int16_t* p, __m256* dx, __m256* dy) {
+  const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  *dx = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(v, 16), 16));
+  *dy = _mm256_cvtepi32_ps(_mm256_srai_epi32(v, 16));
+}
+
+MONO_MSCKF_AVX2 inline float horizontalSum(__m256 v) {
+  const __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+  const __m128 t = _mm_add_ps(s, _mm_movehl_ps(s, s));
+  return _mm_cvtss_f32(_mm_add_ss(t, _mm_shuffle_ps(t, t, 1)));
+}
+
+MONO_MSCKF_AVX2 inline __m256 bilinear(__m256 w00, __m256 w01, __m256 w10, __m256 w11, __m256 v00, __m256 v01,
+                                       __m256 v10, __m256 v11) {
+  return _mm256_fmadd_ps(w11, v11, _mm256_fmadd_ps(w10, v10, _mm256_fmadd_ps(w01, v01, _mm256_mul_ps(w00, v00))));
+}
+
+// floor(v) as an int; false for NaN and for values no image coordinate can have (the cast would
+// overflow).
+inline bool floorToInt(float v, int* out) {
+  if (!(std::abs(v) < 1e7f)) return false;
+  *out = static_cast<int>(std::floor(v));
+  return true;
+}
+
+// Whether the window at integer top-left (ix, iy) with `padded` columns (plus one for the bilinear
+// neighbour) stays inside the bordered image of `m`, whose border is at least `win`.
+inline bool windowInside(const cv::Mat& m, int ix, int iy, int win, int padded) {
+  return ix >= -win && iy >= -win && ix + padded <= m.cols + win - 1 && iy + win <= m.rows + win - 1;
+}
+
+MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& next_pyramid,
+                               const std::vector<cv::Point2f>& prev_px, const LucasKanadeParams& p, int max_level,
+                               std::vector<cv::Point2f>* next_px, std::vector<unsigned char>* status) {
+  const int win = p.window_px;
+  const int chunks = (win + 7) / 8;
+  const int padded = 8 * chunks;
+  const float half = 0.5f * static_cast<float>(win - 1);
+  const int max_iterations = std::min(std::max(p.max_iterations, 0), 100);
+  const double eps = std::min(std::max(p.epsilon_px, 0.0), 10.0);
+  const float eps2 = static_cast<float>(eps * eps);
+  const float area2 = 2.0f * static_cast<float>(win * win);
+  std::vector<float> tmpl(static_cast<std::size_t>(3 * win * padded));
+  float* const Tv = tmpl.data();
+  float* const Tx = Tv + win * padded;
+  float* const Ty = Tx + win * padded;
+  // Lanes past the window's width in the last chunk of a row: zero gradient.
+  alignas(32) float mask_values[8];
+  for (int l = 0; l < 8; ++l) mask_values[l] = (8 * (chunks - 1) + l < win) ? 1.0f : 0.0f;
+  const __m256 tail_mask = _mm256_load_ps(mask_values);
+
+  status->assign(prev_px.size(), 1);
+  for (std::size_t i = 0; i < prev_px.size(); ++i) {
+    cv::Point2f& out = (*next_px)[i];
+    for (int level = max_level; level >= 0; --level) {
+      const cv::Mat& I = prev_pyramid[static_cast<std::size_t>(2 * level)];
+      const cv::Mat& D = prev_pyramid[static_cast<std::size_t>(2 * level + 1)];
+      const cv::Mat& J = next_pyramid[static_cast<std::size_t>(2 * level)];
+      const float scale = 1.0f / static_cast<float>(1 << level);
+      cv::Point2f prev = prev_px[i] * scale;
+      cv::Point2f next = level == max_level ? out * scale : out * 2.0f;
+      out = next;
+      prev -= cv::Point2f(half, half);
+      int ix = 0, iy = 0;
+      if (!floorToInt(prev.x, &ix) || !floorToInt(prev.y, &iy) || !windowInside(D, ix, iy, win, padded)) {
+        if (level == 0) (*status)[i] = 0;
+        continue;
+      }
+      const float a = prev.x - static_cast<float>(ix), b = prev.y - static_cast<float>(iy);
+      __m256 w00 = _mm256_set1_ps((1.0f - a) * (1.0f - b)), w01 = _mm256_set1_ps(a * (1.0f - b));
+      __m256 w10 = _mm256_set1_ps((1.0f - a) * b), w11 = _mm256_set1_ps(a * b);
+      __m256 a11 = _mm256_setzero_ps(), a12 = _mm256_setzero_ps(), a22 = _mm256_setzero_ps();
+      const std::size_t istep = I.step[0], dstep = D.step[0] / sizeof(std::int16_t);
+      for (int r = 0; r < win; ++r) {
+        const std::uint8_t* irow = I.ptr<std::uint8_t>(iy + r) + ix;
+        const std::int16_t* drow = D.ptr<std::int16_t>(iy + r) + 2 * ix;
+        for (int c = 0; c < chunks; ++c) {
+          const std::uint8_t* ip = irow + 8 * c;
+          const __m256 v = bilinear(w00, w01, w10, w11, loadGray8(ip), loadGray8(ip + 1), loadGray8(ip + istep),
+                                    loadGray8(ip + istep + 1));
+          const std::int16_t* dp = drow + 16 * c;
+          __m256 x00, y00, x01, y01, x10, y10, x11, y11;
+          loadDeriv8(dp, &x00, &y00);
+          loadDeriv8(dp + 2, &x01, &y01);
+          loadDeriv8(dp + dstep, &x10, &y10);
+          loadDeriv8(dp + dstep + 2, &x11, &y11);
+          __m256 gx = bilinear(w00, w01, w10, w11, x00, x01, x10, x11);
+          __m256 gy = bilinear(w00, w01, w10, w11, y00, y01, y10, y11);
+          if (c == chunks - 1) {
+            gx = _mm256_mul_ps(gx, tail_mask);
+            gy = _mm256_mul_ps(gy, tail_mask);
+          }
+          const int k = r * padded + 8 * c;
+          _mm256_storeu_ps(Tv + k, v);
+          _mm256_storeu_ps(Tx + k, gx);
+          _mm256_storeu_ps(Ty + k, gy);
+          a11 = _mm256_fmadd_ps(gx, gx, a11);
+          a12 = _mm256_fmadd_ps(gx, gy, a12);
+          a22 = _mm256_fmadd_ps(gy, gy, a22);
+        }
+      }
+      const float A11 = horizontalSum(a11) * kNormalScale, A12 = horizontalSum(a12) * kNormalScale;
+      const float A22 = horizontalSum(a22) * kNormalScale;
+      float det = A11 * A22 - A12 * A12;
+      const float min_eig = (A22 + A11 - std::sqrt((A11 - A22) * (A11 - A22) + 4.0f * A12 * A12)) / area2;
+      if (min_eig < static_cast<float>(p.min_eig) || det < FLT_EPSILON) {
+        if (level == 0) (*status)[i] = 0;
+        continue;
+      }
+      const float inv_det = 1.0f / det;
+      next -= cv::Point2f(half, half);
+      cv::Point2f prev_delta(0.0f, 0.0f);
+      const std::size_t jstep = J.step[0];
+      for (int it = 0; it < max_iterations; ++it) {
+        int jx = 0, jy = 0;
+        if (!floorToInt(next.x, &jx) || !floorToInt(next.y, &jy) || !windowInside(J, jx, jy, win, padded)) {
+          if (level == 0) (*status)[i] = 0;
+          break;
+        }
+        const float ja = next.x - static_cast<float>(jx), jb = next.y - static_cast<float>(jy);
+        w00 = _mm256_set1_ps((1.0f - ja) * (1.0f - jb));
+        w01 = _mm256_set1_ps(ja * (1.0f - jb));
+        w10 = _mm256_set1_ps((1.0f - ja) * jb);
+        w11 = _mm256_set1_ps(ja * jb);
+        __m256 b1 = _mm256_setzero_ps(), b2 = _mm256_setzero_ps();
+        for (int r = 0; r < win; ++r) {
+          const std::uint8_t* jrow = J.ptr<std::uint8_t>(jy + r) + jx;
+          for (int c = 0; c < chunks; ++c) {
+            const std::uint8_t* jp = jrow + 8 * c;
+            const __m256 v = bilinear(w00, w01, w10, w11, loadGray8(jp), loadGray8(jp + 1), loadGray8(jp + jstep),
+                                      loadGray8(jp + jstep + 1));
+            const int k = r * padded + 8 * c;
+            const __m256 diff = _mm256_sub_ps(v, _mm256_loadu_ps(Tv + k));
+            b1 = _mm256_fmadd_ps(diff, _mm256_loadu_ps(Tx + k), b1);
+            b2 = _mm256_fmadd_ps(diff, _mm256_loadu_ps(Ty + k), b2);
+          }
+        }
+        const float B1 = horizontalSum(b1) * kResidualScale, B2 = horizontalSum(b2) * kResidualScale;
+        const cv::Point2f delta((A12 * B2 - A22 * B1) * inv_det, (A12 * B1 - A11 * B2) * inv_det);
+        next += delta;
+        out = next + cv::Point2f(half, half);
+        if (delta.x * delta.x + delta.y * delta.y <= eps2) break;
+        if (it > 0 && std::abs(delta.x + prev_delta.x) < 0.01f && std::abs(delta.y + prev_delta.y) < 0.01f) {
+          out -= delta * 0.5f;
+          break;
+        }
+        prev_delta = delta;
+      }
+    }
+  }
+}
+
+bool cpuHasAvx2Fma() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+#endif  // MONO_MSCKF_LK_X86
+
+}  // namespace
+
+bool lucasKanadeAvailable() {
+#if defined(MONO_MSCKF_LK_X86)
+  static const bool available = cpuHasAvx2Fma();
+  return available;
+#else
+  return false;
+#endif
+}
+
+bool trackLucasKanade(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& next_pyramid,
+                      const std::vector<cv::Point2f>& prev_px, const LucasKanadeParams& params,
+                      std::vector<cv::Point2f>* next_px, std::vector<unsigned char>* status) {
+  if (!lucasKanadeAvailable() || next_px->size() != prev_px.size() || params.window_px < 1 ||
+      params.window_px % 2 == 0 || params.max_level < 0)
+    return false;
+  // cv::calcOpticalFlowPyrLK also uses no more levels than both pyramids have.
+  const int levels = static_cast<int>(std::min(prev_pyramid.size(), next_pyramid.size()) / 2);
+  const int max_level = std::min(params.max_level, levels - 1);
+  if (max_level < 0 || !hasBorders(prev_pyramid, max_level + 1, params.window_px) ||
+      !hasBorders(next_pyramid, max_level + 1, params.window_px))
+    return false;
+#if defined(MONO_MSCKF_LK_X86)
+  trackAvx2(prev_pyramid, next_pyramid, prev_px, params, max_level, next_px, status);
+  return true;
+#else
+  (void)status;
+  return false;
+#endif
+}
+
+}  // namespace mono_msckf
