@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -62,6 +63,13 @@ MONO_MSCKF_AVX2 inline __m256 bilinear(__m256 w00, __m256 w01, __m256 w10, __m25
   return _mm256_fmadd_ps(w11, v11, _mm256_fmadd_ps(w10, v10, _mm256_fmadd_ps(w01, v01, _mm256_mul_ps(w00, v00))));
 }
 
+// Row y of m, which may be negative or past the last row: a view's border rows (cv::Mat::ptr
+// asserts 0 <= y < rows in debug builds of OpenCV).
+template <typename T>
+inline const T* rowInBorder(const cv::Mat& m, int y) {
+  return reinterpret_cast<const T*>(m.data + static_cast<std::ptrdiff_t>(y) * static_cast<std::ptrdiff_t>(m.step[0]));
+}
+
 // floor(v) as an int; false for NaN and for values no image coordinate can have (the cast would
 // overflow).
 inline bool floorToInt(float v, int* out) {
@@ -119,8 +127,8 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
       __m256 a11 = _mm256_setzero_ps(), a12 = _mm256_setzero_ps(), a22 = _mm256_setzero_ps();
       const std::size_t istep = I.step[0], dstep = D.step[0] / sizeof(std::int16_t);
       for (int r = 0; r < win; ++r) {
-        const std::uint8_t* irow = I.ptr<std::uint8_t>(iy + r) + ix;
-        const std::int16_t* drow = D.ptr<std::int16_t>(iy + r) + 2 * ix;
+        const std::uint8_t* irow = rowInBorder<std::uint8_t>(I, iy + r) + ix;
+        const std::int16_t* drow = rowInBorder<std::int16_t>(D, iy + r) + 2 * ix;
         for (int c = 0; c < chunks; ++c) {
           const std::uint8_t* ip = irow + 8 * c;
           const __m256 v = bilinear(w00, w01, w10, w11, loadGray8(ip), loadGray8(ip + 1), loadGray8(ip + istep),
@@ -171,7 +179,7 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
         w11 = _mm256_set1_ps(ja * jb);
         __m256 b1 = _mm256_setzero_ps(), b2 = _mm256_setzero_ps();
         for (int r = 0; r < win; ++r) {
-          const std::uint8_t* jrow = J.ptr<std::uint8_t>(jy + r) + jx;
+          const std::uint8_t* jrow = rowInBorder<std::uint8_t>(J, jy + r) + jx;
           for (int c = 0; c < chunks; ++c) {
             const std::uint8_t* jp = jrow + 8 * c;
             const __m256 v = bilinear(w00, w01, w10, w11, loadGray8(jp), loadGray8(jp + 1), loadGray8(jp + jstep),
