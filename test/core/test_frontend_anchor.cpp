@@ -215,3 +215,49 @@ TEST(Frontend, AnchorRefinementKeepsZoomedTracksOnTheirPoints) {
   EXPECT_LT(medians[1], 0.06);
   EXPECT_LT(medians[1], 0.5 * medians[0]);
 }
+
+// The AVX2 kernels (taken on a bordered view, as the front-end passes the KLT pyramid's full
+// resolution) against SSE2 (the plain image) on the same tracks of the zoom sequence.
+TEST(AnchorRefiner, Avx2AndSse2RefineAlike) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_FALSE(frames.images.empty());
+  const CameraModel cam = test::eurocCalibration().cameraModel();
+  const ZoomSequence seq = makeZoomSequence(frames.images[0], cam.cx(), cam.cy());
+  AnchorRefiner refiner{AnchorOptions()};
+  std::vector<cv::Point2f> p0;
+  GridDetector{DetectorOptions()}.detect(seq.frames[0], {}, &p0);
+  std::vector<AnchorPatch> anchors(p0.size());
+  for (std::size_t i = 0; i < p0.size(); ++i) refiner.anchor(seq.frames[0], p0[i], &anchors[i]);
+  int compared = 0, same_result = 0, refined = 0;
+  double max_diff = 0.0;
+  bool avx2_used = false;
+  for (int k = 1; k < kFrames; k += 4) {
+    cv::Mat bordered;
+    cv::copyMakeBorder(seq.frames[k], bordered, 21, 21, 21, 21, cv::BORDER_REFLECT_101);
+    const cv::Mat view = bordered(cv::Rect(21, 21, seq.frames[k].cols, seq.frames[k].rows));
+    EXPECT_FALSE(AnchorRefiner::usesAvx2(seq.frames[k]));
+    avx2_used = AnchorRefiner::usesAvx2(view);
+    for (std::size_t i = 0; i < p0.size(); ++i) {
+      if (!anchors[i].valid) continue;
+      // The true position moved 0.5 px off: the refinement has work to do.
+      const cv::Point2f start = apply(seq.maps[static_cast<std::size_t>(k)], p0[i]) + cv::Point2f(0.5f, -0.3f);
+      AnchorPatch a = anchors[i], b = anchors[i];
+      cv::Point2f pa, pb;
+      const AnchorRefiner::Result ra = refiner.refine(seq.frames[k], start, &a, &pa);
+      const AnchorRefiner::Result rb = refiner.refine(view, start, &b, &pb);
+      ++compared;
+      if (ra != rb) continue;
+      ++same_result;
+      if (ra == AnchorRefiner::Result::kRefused) continue;
+      ++refined;
+      max_diff = std::max(max_diff, static_cast<double>(std::hypot(pa.x - pb.x, pa.y - pb.y)));
+    }
+  }
+  if (!avx2_used) GTEST_SKIP() << "this CPU has no AVX2 + FMA: both runs took SSE2";
+  std::printf("[measured] %d refinements: same outcome %d, %d refined, largest difference %.5f px\n", compared,
+              same_result, refined, max_diff);
+  ASSERT_GT(refined, 200);
+  EXPECT_GE(same_result, compared - compared / 200);
+  EXPECT_LT(max_diff, 0.005);
+}

@@ -11,6 +11,7 @@
 #include <Eigen/SparseCore>
 
 #include "correction_kernel.h"
+#include "mono_msckf/core/cpu_features.h"
 #include "mono_msckf/core/filter/measurement.h"
 
 namespace mono_msckf {
@@ -191,10 +192,10 @@ bool compressFeatureRows(const std::vector<ProjectedFeature>& features, const Fi
 
 namespace {
 
-bool cpuHasAvx2Fma() {
-#if defined(MONO_MSCKF_HAVE_AVX2_KERNELS) && (defined(__x86_64__) || defined(__i386__))
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+// The AVX2 kernel library is built and this CPU can run it.
+bool avx2KernelsUsable() {
+#if defined(MONO_MSCKF_HAVE_AVX2_KERNELS)
+  return cpuHasAvx2Fma();
 #else
   return false;
 #endif
@@ -204,7 +205,7 @@ bool cpuHasAvx2Fma() {
 std::atomic<bool>& avx2Selected() {
   static std::atomic<bool> selected([] {
     const char* forced = std::getenv("MONO_MSCKF_KERNELS");
-    return cpuHasAvx2Fma() && !(forced && std::strcmp(forced, "generic") == 0);
+    return avx2KernelsUsable() && !(forced && std::strcmp(forced, "generic") == 0);
   }());
   return selected;
 }
@@ -222,8 +223,8 @@ bool blockSparseCorrection(const std::vector<const ProjectedFeature*>& features,
 }  // namespace
 
 bool selectCorrectionKernels(CorrectionKernels k) {
-  const bool avx2 = k == CorrectionKernels::kAvx2 || (k == CorrectionKernels::kAuto && cpuHasAvx2Fma());
-  if (avx2 && !cpuHasAvx2Fma()) return false;
+  const bool avx2 = k == CorrectionKernels::kAvx2 || (k == CorrectionKernels::kAuto && avx2KernelsUsable());
+  if (avx2 && !avx2KernelsUsable()) return false;
   avx2Selected().store(avx2);
   return true;
 }

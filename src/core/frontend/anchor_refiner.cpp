@@ -7,8 +7,14 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include "mono_msckf/core/cpu_features.h"
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(__x86_64__) || defined(__i386__)
+#define MONO_MSCKF_ANCHOR_AVX2 1
+#include <immintrin.h>
 #endif
 
 namespace mono_msckf {
@@ -153,7 +159,79 @@ void sampleWarped(const cv::Mat& img, const float* ox, const float* oy, std::siz
 #endif
 }
 
+#if defined(MONO_MSCKF_ANCHOR_AVX2)
+// The same two kernels 8 samples at a time (AVX2 + FMA, chosen at run time). The gather reads 4
+// bytes at each sample's top-left pixel where 2 are used: the image must extend at least 2 bytes
+// past its last row (usesAvx2).
+__attribute__((target("avx2,fma"))) Sums dotProductsAvx2(const float* w, const float* values, const float* sd,
+                                                       std::size_t padded) {
+  __m256 acc[9];
+  for (__m256& a : acc) a = _mm256_setzero_ps();
+  for (std::size_t k = 0; k < padded; k += 8) {
+    const __m256 wk = _mm256_loadu_ps(w + k);
+    for (int j = 0; j < 6; ++j) acc[j] = _mm256_fmadd_ps(wk, _mm256_loadu_ps(sd + j * padded + k), acc[j]);
+    acc[6] = _mm256_add_ps(acc[6], wk);
+    acc[7] = _mm256_fmadd_ps(wk, wk, acc[7]);
+    acc[8] = _mm256_fmadd_ps(wk, _mm256_loadu_ps(values + k), acc[8]);
+  }
+  double r[9];
+  for (int j = 0; j < 9; ++j) {
+    alignas(32) float lane[8];
+    _mm256_store_ps(lane, acc[j]);
+    r[j] = ((static_cast<double>(lane[0]) + lane[1]) + (static_cast<double>(lane[2]) + lane[3])) +
+           ((static_cast<double>(lane[4]) + lane[5]) + (static_cast<double>(lane[6]) + lane[7]));
+  }
+  Sums out;
+  for (int j = 0; j < 6; ++j) out.sd[j] = r[j];
+  out.w = r[6];
+  out.ww = r[7];
+  out.wv = r[8];
+  return out;
+}
+
+__attribute__((target("avx2,fma"))) void sampleWarpedAvx2(const cv::Mat& img, const float* ox, const float* oy,
+                                                        std::size_t count, float a00, float a01, float a10, float a11,
+                                                        float b0, float b1, float* out) {
+  const int* base = reinterpret_cast<const int*>(img.ptr<std::uint8_t>(0));
+  const int step = static_cast<int>(img.step[0]);
+  const __m256 va00 = _mm256_set1_ps(a00), va01 = _mm256_set1_ps(a01), vb0 = _mm256_set1_ps(b0);
+  const __m256 va10 = _mm256_set1_ps(a10), va11 = _mm256_set1_ps(a11), vb1 = _mm256_set1_ps(b1);
+  const __m256i vstep = _mm256_set1_epi32(step), low_byte = _mm256_set1_epi32(0xFF);
+  for (std::size_t k = 0; k < count; k += 8) {
+    const __m256 x = _mm256_loadu_ps(ox + k), y = _mm256_loadu_ps(oy + k);
+    const __m256 X = _mm256_fmadd_ps(va00, x, _mm256_fmadd_ps(va01, y, vb0));
+    const __m256 Y = _mm256_fmadd_ps(va10, x, _mm256_fmadd_ps(va11, y, vb1));
+    const __m256i xi = _mm256_cvttps_epi32(X), yi = _mm256_cvttps_epi32(Y);  // truncation = floor: X, Y >= 0
+    const __m256 fx = _mm256_sub_ps(X, _mm256_cvtepi32_ps(xi)), fy = _mm256_sub_ps(Y, _mm256_cvtepi32_ps(yi));
+    const __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(yi, vstep), xi);
+    const __m256i t = _mm256_i32gather_epi32(base, off, 1);
+    const __m256i bt = _mm256_i32gather_epi32(base, _mm256_add_epi32(off, vstep), 1);
+    const __m256 t0 = _mm256_cvtepi32_ps(_mm256_and_si256(t, low_byte));
+    const __m256 t1 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(t, 8), low_byte));
+    const __m256 u0 = _mm256_cvtepi32_ps(_mm256_and_si256(bt, low_byte));
+    const __m256 u1 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(bt, 8), low_byte));
+    const __m256 upper = _mm256_fmadd_ps(fx, _mm256_sub_ps(t1, t0), t0);
+    const __m256 lower = _mm256_fmadd_ps(fx, _mm256_sub_ps(u1, u0), u0);
+    _mm256_storeu_ps(out + k, _mm256_fmadd_ps(fy, _mm256_sub_ps(lower, upper), upper));
+  }
+}
+
+#endif
+
 }  // namespace
+
+bool AnchorRefiner::usesAvx2(const cv::Mat& img) {
+#if defined(MONO_MSCKF_ANCHOR_AVX2)
+  if (!cpuHasAvx2Fma()) return false;
+  cv::Size whole;
+  cv::Point ofs;
+  img.locateROI(whole, ofs);
+  return ofs.y + img.rows < whole.height || ofs.x + img.cols + 2 <= whole.width;
+#else
+  (void)img;
+  return false;
+#endif
+}
 
 AnchorRefiner::AnchorRefiner(const AnchorOptions& options) : window_px_(options.window_px), options_(options) {
   const int half = window_px_ / 2;
@@ -164,7 +242,7 @@ AnchorRefiner::AnchorRefiner(const AnchorOptions& options) : window_px_(options.
     }
   }
   n_ = offs_x_.size();
-  padded_ = (n_ + 3) / 4 * 4;
+  padded_ = (n_ + 7) / 8 * 8;  // whole AVX2 (and SSE2) vectors
   // The padding repeats the window centre (a sample inside the image); its values are zeroed.
   offs_x_.resize(padded_, 0.0f);
   offs_y_.resize(padded_, 0.0f);
@@ -237,6 +315,7 @@ AnchorRefiner::Result AnchorRefiner::refine(const cv::Mat& gray, const cv::Point
   double ncc = -1.0;
   const double half = 0.5 * (window_px_ - 1);
   const double n = static_cast<double>(n_);
+  [[maybe_unused]] const bool avx2 = usesAvx2(gray);
   for (int it = 0; it < options_.max_iterations; ++it) {
     const float a00 = static_cast<float>(A(0, 0)), a01 = static_cast<float>(A(0, 1));
     const float a10 = static_cast<float>(A(1, 0)), a11 = static_cast<float>(A(1, 1));
@@ -247,9 +326,19 @@ AnchorRefiner::Result AnchorRefiner::refine(const cv::Mat& gray, const cv::Point
         const float hx = static_cast<float>(cx * half), hy = static_cast<float>(cy * half);
         if (!inside(gray, a00 * hx + a01 * hy + b0, a10 * hx + a11 * hy + b1)) return Result::kRefused;
       }
-    sampleWarped(gray, offs_x_.data(), offs_y_.data(), padded_, a00, a01, a10, a11, b0, b1, warped_.data());
+#if defined(MONO_MSCKF_ANCHOR_AVX2)
+    if (avx2)
+      sampleWarpedAvx2(gray, offs_x_.data(), offs_y_.data(), padded_, a00, a01, a10, a11, b0, b1, warped_.data());
+    else
+#endif
+      sampleWarped(gray, offs_x_.data(), offs_y_.data(), padded_, a00, a01, a10, a11, b0, b1, warped_.data());
     for (std::size_t k = n_; k < padded_; ++k) warped_[k] = 0.0f;  // the padding adds nothing to the sums
+#if defined(MONO_MSCKF_ANCHOR_AVX2)
+    const Sums s = avx2 ? dotProductsAvx2(warped_.data(), patch->values.data(), patch->sd.data(), padded_)
+                        : dotProducts(warped_.data(), patch->values.data(), patch->sd.data(), padded_);
+#else
     const Sums s = dotProducts(warped_.data(), patch->values.data(), patch->sd.data(), padded_);
+#endif
     const double mean = s.w / n;
     const double var = s.ww - n * mean * mean;  // sum of (w - mean)^2
     if (!(var > 0.0)) return Result::kRefused;

@@ -313,9 +313,12 @@ void Frontend::trackFromPrevious(double t_s, std::string* warning, FeatureFrame*
   std::vector<unsigned char> ok;
   tracker_.track(prev_pyramid_, cur_pyramid_, gray_.size(), prev_px, &seed, &cur_px, &ok, &trusted);
   if (options_.anchor.enabled) {
+    // The pyramid's full-resolution level holds gray_'s pixels inside a border, which lets the
+    // refiner's AVX2 gather read past a window's last pixel.
+    const cv::Mat& full = cur_pyramid_.empty() ? gray_ : cur_pyramid_[0];
     for (std::size_t i = 0; i < n; ++i) {
       if (!ok[i]) continue;
-      const AnchorRefiner::Result r = refiner_.refine(gray_, cur_px[i], &tracks_[i].anchor, &cur_px[i]);
+      const AnchorRefiner::Result r = refiner_.refine(full, cur_px[i], &tracks_[i].anchor, &cur_px[i]);
       tracks_[i].reanchor = r != AnchorRefiner::Result::kRefined;
     }
   }

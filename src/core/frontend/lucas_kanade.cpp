@@ -1,5 +1,7 @@
 #include "mono_msckf/core/frontend/lucas_kanade.h"
 
+#include "mono_msckf/core/cpu_features.h"
+
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
@@ -205,19 +207,13 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
   }
 }
 
-bool cpuHasAvx2Fma() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-}
-
 #endif  // MONO_MSCKF_LK_X86
 
 }  // namespace
 
 bool lucasKanadeAvailable() {
 #if defined(MONO_MSCKF_LK_X86)
-  static const bool available = cpuHasAvx2Fma();
-  return available;
+  return cpuHasAvx2Fma();
 #else
   return false;
 #endif

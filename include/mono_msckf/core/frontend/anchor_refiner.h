@@ -50,7 +50,7 @@ const OptionList<AnchorOptions>& anchorOptionList();
 
 // The anchor of one track: its zero-mean template, the steepest-descent images of the template
 // (the six warp-parameter derivatives of every window pixel) and the warp onto the image it was
-// last refined in. Arrays hold window_px^2 values, row-major, zero-padded to a multiple of 4.
+// last refined in. Arrays hold window_px^2 values, row-major, zero-padded to a multiple of 8.
 struct AnchorPatch {
   std::vector<float> values;   // zero-mean template (gray levels)
   std::vector<float> sd;       // 6 arrays back to back: gx x, gx y, gy x, gy y, gx, gy
@@ -81,10 +81,15 @@ class AnchorRefiner {
 
   const AnchorOptions& options() const { return options_; }
 
+  // Whether refine() on gray runs the AVX2 + FMA kernels: the CPU has them and gray is a view with
+  // a border (its gather reads 2 bytes past a window's last pixel), as the KLT pyramid's
+  // full-resolution level is. Otherwise SSE2; both give the same refinement to float rounding.
+  static bool usesAvx2(const cv::Mat& gray);
+
  private:
   int window_px_;
   std::size_t n_ = 0;       // window pixels
-  std::size_t padded_ = 0;  // n_ rounded up to a multiple of 4
+  std::size_t padded_ = 0;  // n_ rounded up to a multiple of 8
   AnchorOptions options_;
   std::vector<float> offs_x_, offs_y_;  // the window's offsets, row-major
   mutable std::vector<float> warped_, side_;
