@@ -138,21 +138,53 @@ TEST(LucasKanade, PointsAtAndBeyondTheEdgesAreHandled) {
   }
 }
 
-TEST(LucasKanade, RefusesPyramidsWithoutDerivativesOrBorders) {
+TEST(LucasKanade, RefusesPyramidsWithoutBorders) {
   cv::Mat img(120, 160, CV_8UC1, cv::Scalar(0));
   cv::circle(img, cv::Point(80, 60), 20, cv::Scalar(255), -1);
   LucasKanadeParams p;
-  std::vector<cv::Mat> plain;
-  cv::buildOpticalFlowPyramid(img, plain, cv::Size(p.window_px, p.window_px), p.max_level, false);
   const std::vector<cv::Point2f> pts = {{60, 60}};
   std::vector<cv::Point2f> out = pts;
   std::vector<unsigned char> ok;
-  EXPECT_FALSE(trackLucasKanade(plain, plain, pts, p, &out, &ok));
   // Built for a smaller window: the border is too narrow for 21 px.
   const std::vector<cv::Mat> small = pyramid(img, 11, p.max_level);
   EXPECT_FALSE(trackLucasKanade(small, small, pts, p, &out, &ok));
+  // Not a pyramid with borders at all.
+  const std::vector<cv::Mat> bare = {img};
+  EXPECT_FALSE(trackLucasKanade(bare, bare, pts, p, &out, &ok));
   EXPECT_EQ(out[0], pts[0]);  // untouched
   EXPECT_TRUE(ok.empty());
+}
+
+// The kernel takes its gradients from the image patch: a pyramid without derivative images gives
+// the same tracks as one with them (which OpenCV's tracker reads).
+TEST(LucasKanade, PyramidDerivativesAreNotNeeded) {
+  MONO_MSCKF_REQUIRE_EUROC_DATA();
+  MONO_MSCKF_REQUIRE_AVX2();
+  const test::EurocFrames frames = test::loadEurocFrames(1);
+  ASSERT_EQ(frames.images.size(), 1u);
+  const CameraModel cam = test::eurocCalibration().cameraModel();
+  const cv::Mat dst =
+      test::warpByRotation(frames.images[0], cam, expSO3(Vec3(0.2, 1.0, 0.1).normalized() * 0.03), 2.0, 9);
+  LucasKanadeParams p;
+  std::vector<cv::Point2f> pts;
+  GridDetector{DetectorOptions()}.detect(frames.images[0], {}, &pts);
+  std::vector<cv::Point2f> with = pts, without = pts;
+  std::vector<unsigned char> ok_with, ok_without;
+  std::vector<cv::Mat> p0, p1;
+  cv::buildOpticalFlowPyramid(frames.images[0], p0, cv::Size(p.window_px, p.window_px), p.max_level, false);
+  cv::buildOpticalFlowPyramid(dst, p1, cv::Size(p.window_px, p.window_px), p.max_level, false);
+  ASSERT_EQ(p0.size(), static_cast<std::size_t>(p.max_level + 1));
+  ASSERT_TRUE(trackLucasKanade(p0, p1, pts, p, &without, &ok_without));
+  ASSERT_TRUE(trackLucasKanade(pyramid(frames.images[0], p.window_px, p.max_level),
+                               pyramid(dst, p.window_px, p.max_level), pts, p, &with, &ok_with));
+  int tracked = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(ok_with[i], ok_without[i]) << "point " << i;
+    if (!ok_with[i]) continue;
+    ++tracked;
+    EXPECT_EQ(with[i], without[i]) << "point " << i;
+  }
+  EXPECT_GT(tracked, static_cast<int>(pts.size()) * 9 / 10);
 }
 
 TEST(KltTracker, OwnKernelKeepsWhatOpenCvKeepsOnRotationWarps) {

@@ -418,8 +418,8 @@ void Frontend::addNewFeatures(FeatureFrame* out) {
     return;
   }
   std::vector<cv::Point2f> added;
-  // Level 1 of the KLT pyramid ([image, derivatives] per level) is the half-resolution image.
-  const cv::Mat* half = cur_pyramid_.size() >= 3 ? &cur_pyramid_[2] : nullptr;
+  // Level 1 of the KLT pyramid is the half-resolution image.
+  const cv::Mat* half = KltTracker::pyramidLevel(cur_pyramid_, 1);
   detector_.detect(gray_, live, &added, half);
   std::vector<Track> fresh;
   fresh.reserve(added.size());

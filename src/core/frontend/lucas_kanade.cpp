@@ -22,13 +22,20 @@ namespace {
 constexpr float kNormalScale = 1.0f / (1 << 20);
 constexpr float kResidualScale = 32.0f / (1 << 20);
 
-// The pyramid's images (even entries) and derivatives (odd entries), each a view into an image with
-// a border of at least `border` pixels on every side.
+// Entries per level of a cv::buildOpticalFlowPyramid output: 2 with derivatives (image, then its
+// CV_16SC2 derivative, which the kernel does not read), 1 without.
+int levelStride(const std::vector<cv::Mat>& pyramid) {
+  return pyramid.size() >= 2 && pyramid[1].type() == CV_16SC2 ? 2 : 1;
+}
+
+// The pyramid's first `levels` images are 8-bit views into images with a border of at least
+// `border` pixels on every side.
 bool hasBorders(const std::vector<cv::Mat>& pyramid, int levels, int border) {
-  if (pyramid.size() < static_cast<std::size_t>(2 * levels)) return false;
-  for (int i = 0; i < 2 * levels; ++i) {
-    const cv::Mat& m = pyramid[static_cast<std::size_t>(i)];
-    if (m.empty() || m.type() != (i % 2 == 0 ? CV_8UC1 : CV_16SC2)) return false;
+  const int stride = levelStride(pyramid);
+  if (pyramid.size() < static_cast<std::size_t>(stride * (levels - 1) + 1)) return false;
+  for (int level = 0; level < levels; ++level) {
+    const cv::Mat& m = pyramid[static_cast<std::size_t>(stride * level)];
+    if (m.empty() || m.type() != CV_8UC1) return false;
     cv::Size whole;
     cv::Point ofs;
     m.locateROI(whole, ofs);
@@ -45,13 +52,6 @@ bool hasBorders(const std::vector<cv::Mat>& pyramid, int levels, int border) {
 
 MONO_MSCKF_AVX2 inline __m256 loadGray8(const std::uint8_t* p) {
   return _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
-}
-
-// 8 (dx, dy) pairs of a CV_16SC2 row as two float vectors.
-MONO_MSCKF_AVX2 inline void loadDeriv8(const std::int16_t* p, __m256* dx, __m256* dy) {
-  const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-  *dx = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(v, 16), 16));
-  *dy = _mm256_cvtepi32_ps(_mm256_srai_epi32(v, 16));
 }
 
 MONO_MSCKF_AVX2 inline float horizontalSum(__m256 v) {
@@ -80,10 +80,42 @@ inline bool floorToInt(float v, int* out) {
   return true;
 }
 
-// Whether the window at integer top-left (ix, iy) with `padded` columns (plus one for the bilinear
-// neighbour) stays inside the bordered image of `m`, whose border is at least `win`.
-inline bool windowInside(const cv::Mat& m, int ix, int iy, int win, int padded) {
-  return ix >= -win && iy >= -win && ix + padded <= m.cols + win - 1 && iy + win <= m.rows + win - 1;
+// Whether the pixels read for a window at integer top-left (ix, iy) stay inside the bordered image
+// of `m` (border >= win): `margin` pixels around the window (1 for the template's gradients, 0 for
+// the image it is sought in), `padded` columns, one more row and column for the bilinear neighbour.
+inline bool windowInside(const cv::Mat& m, int ix, int iy, int win, int padded, int margin) {
+  return ix - margin >= -win && iy - margin >= -win && ix - margin + padded <= m.cols + win - 1 &&
+         iy + win + margin <= m.rows + win - 1;
+}
+
+// A window over the image edge: OpenCV's derivative images are 0 outside the image, so the border
+// (a mirror image that does not move with the scene) adds no gradient there. The window pixels
+// whose bilinear footprint is not wholly inside the image get the gradient OpenCV interpolates:
+// the footprint's inside pixels' Scharr derivatives (the image edge reflected, as OpenCV's are).
+void edgeGradients(const cv::Mat& I, int ix, int iy, int win, int padded, float a, float b, float* Tx, float* Ty) {
+  for (int r = 0; r < win; ++r) {
+    for (int c = 0; c < win; ++c) {
+      const int x0 = ix + c, y0 = iy + r;
+      if (x0 >= 0 && y0 >= 0 && x0 + 1 <= I.cols - 1 && y0 + 1 <= I.rows - 1) continue;
+      float gx = 0.0f, gy = 0.0f;
+      for (int dy = 0; dy < 2; ++dy) {
+        for (int dx = 0; dx < 2; ++dx) {
+          const int x = x0 + dx, y = y0 + dy;
+          if (x < 0 || y < 0 || x > I.cols - 1 || y > I.rows - 1) continue;
+          const std::uint8_t* up = rowInBorder<std::uint8_t>(I, y - 1) + x;
+          const std::uint8_t* mid = rowInBorder<std::uint8_t>(I, y) + x;
+          const std::uint8_t* down = rowInBorder<std::uint8_t>(I, y + 1) + x;
+          const int sx = 3 * (up[1] - up[-1]) + 10 * (mid[1] - mid[-1]) + 3 * (down[1] - down[-1]);
+          const int sy = 3 * (down[-1] - up[-1]) + 10 * (down[0] - up[0]) + 3 * (down[1] - up[1]);
+          const float w = (dx ? a : 1.0f - a) * (dy ? b : 1.0f - b);
+          gx += w * static_cast<float>(sx);
+          gy += w * static_cast<float>(sy);
+        }
+      }
+      Tx[r * padded + c] = gx;
+      Ty[r * padded + c] = gy;
+    }
+  }
 }
 
 MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& next_pyramid,
@@ -97,6 +129,10 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
   const double eps = std::min(std::max(p.epsilon_px, 0.0), 10.0);
   const float eps2 = static_cast<float>(eps * eps);
   const float area2 = 2.0f * static_cast<float>(win * win);
+  // The previous image interpolated over the window plus a 1-pixel margin: row q holds window row
+  // q - 1, entry e window column e - 1, `padded` entries computed, the rest of the row stays 0.
+  const int patch_step = padded + 8;
+  std::vector<float> patch(static_cast<std::size_t>((win + 2) * patch_step), 0.0f);
   std::vector<float> tmpl(static_cast<std::size_t>(3 * win * padded));
   float* const Tv = tmpl.data();
   float* const Tx = Tv + win * padded;
@@ -106,20 +142,21 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
   for (int l = 0; l < 8; ++l) mask_values[l] = (8 * (chunks - 1) + l < win) ? 1.0f : 0.0f;
   const __m256 tail_mask = _mm256_load_ps(mask_values);
 
+  const int prev_stride = levelStride(prev_pyramid), next_stride = levelStride(next_pyramid);
+  const __m256 three = _mm256_set1_ps(3.0f), ten = _mm256_set1_ps(10.0f);
   status->assign(prev_px.size(), 1);
   for (std::size_t i = 0; i < prev_px.size(); ++i) {
     cv::Point2f& out = (*next_px)[i];
     for (int level = max_level; level >= 0; --level) {
-      const cv::Mat& I = prev_pyramid[static_cast<std::size_t>(2 * level)];
-      const cv::Mat& D = prev_pyramid[static_cast<std::size_t>(2 * level + 1)];
-      const cv::Mat& J = next_pyramid[static_cast<std::size_t>(2 * level)];
+      const cv::Mat& I = prev_pyramid[static_cast<std::size_t>(prev_stride * level)];
+      const cv::Mat& J = next_pyramid[static_cast<std::size_t>(next_stride * level)];
       const float scale = 1.0f / static_cast<float>(1 << level);
       cv::Point2f prev = prev_px[i] * scale;
       cv::Point2f next = level == max_level ? out * scale : out * 2.0f;
       out = next;
       prev -= cv::Point2f(half, half);
       int ix = 0, iy = 0;
-      if (!floorToInt(prev.x, &ix) || !floorToInt(prev.y, &iy) || !windowInside(D, ix, iy, win, padded)) {
+      if (!floorToInt(prev.x, &ix) || !floorToInt(prev.y, &iy) || !windowInside(I, ix, iy, win, padded, 1)) {
         if (level == 0) (*status)[i] = 0;
         continue;
       }
@@ -127,22 +164,33 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
       __m256 w00 = _mm256_set1_ps((1.0f - a) * (1.0f - b)), w01 = _mm256_set1_ps(a * (1.0f - b));
       __m256 w10 = _mm256_set1_ps((1.0f - a) * b), w11 = _mm256_set1_ps(a * b);
       __m256 a11 = _mm256_setzero_ps(), a12 = _mm256_setzero_ps(), a22 = _mm256_setzero_ps();
-      const std::size_t istep = I.step[0], dstep = D.step[0] / sizeof(std::int16_t);
-      for (int r = 0; r < win; ++r) {
-        const std::uint8_t* irow = rowInBorder<std::uint8_t>(I, iy + r) + ix;
-        const std::int16_t* drow = rowInBorder<std::int16_t>(D, iy + r) + 2 * ix;
+      const std::size_t istep = I.step[0];
+      for (int q = 0; q < win + 2; ++q) {
+        const std::uint8_t* irow = rowInBorder<std::uint8_t>(I, iy - 1 + q) + ix - 1;
         for (int c = 0; c < chunks; ++c) {
           const std::uint8_t* ip = irow + 8 * c;
-          const __m256 v = bilinear(w00, w01, w10, w11, loadGray8(ip), loadGray8(ip + 1), loadGray8(ip + istep),
-                                    loadGray8(ip + istep + 1));
-          const std::int16_t* dp = drow + 16 * c;
-          __m256 x00, y00, x01, y01, x10, y10, x11, y11;
-          loadDeriv8(dp, &x00, &y00);
-          loadDeriv8(dp + 2, &x01, &y01);
-          loadDeriv8(dp + dstep, &x10, &y10);
-          loadDeriv8(dp + dstep + 2, &x11, &y11);
-          __m256 gx = bilinear(w00, w01, w10, w11, x00, x01, x10, x11);
-          __m256 gy = bilinear(w00, w01, w10, w11, y00, y01, y10, y11);
+          _mm256_storeu_ps(patch.data() + q * patch_step + 8 * c,
+                           bilinear(w00, w01, w10, w11, loadGray8(ip), loadGray8(ip + 1), loadGray8(ip + istep),
+                                    loadGray8(ip + istep + 1)));
+        }
+      }
+      // Scharr on the interpolated patch: the same gradients as interpolating the pyramid's Scharr
+      // derivative image (both are linear filters, so they commute), from a quarter of the memory.
+      for (int r = 0; r < win; ++r) {
+        const float* up = patch.data() + r * patch_step;
+        const float* mid = up + patch_step;
+        const float* down = mid + patch_step;
+        for (int c = 0; c < chunks; ++c) {
+          const int e = 8 * c;
+          const __m256 v = _mm256_loadu_ps(mid + e + 1);
+          const __m256 ul = _mm256_loadu_ps(up + e), uc = _mm256_loadu_ps(up + e + 1), ur = _mm256_loadu_ps(up + e + 2);
+          const __m256 ml = _mm256_loadu_ps(mid + e), mr = _mm256_loadu_ps(mid + e + 2);
+          const __m256 dl = _mm256_loadu_ps(down + e), dc = _mm256_loadu_ps(down + e + 1);
+          const __m256 dr = _mm256_loadu_ps(down + e + 2);
+          __m256 gx = _mm256_fmadd_ps(three, _mm256_add_ps(_mm256_sub_ps(ur, ul), _mm256_sub_ps(dr, dl)),
+                                      _mm256_mul_ps(ten, _mm256_sub_ps(mr, ml)));
+          __m256 gy = _mm256_fmadd_ps(three, _mm256_add_ps(_mm256_sub_ps(dl, ul), _mm256_sub_ps(dr, ur)),
+                                      _mm256_mul_ps(ten, _mm256_sub_ps(dc, uc)));
           if (c == chunks - 1) {
             gx = _mm256_mul_ps(gx, tail_mask);
             gy = _mm256_mul_ps(gy, tail_mask);
@@ -151,10 +199,15 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
           _mm256_storeu_ps(Tv + k, v);
           _mm256_storeu_ps(Tx + k, gx);
           _mm256_storeu_ps(Ty + k, gy);
-          a11 = _mm256_fmadd_ps(gx, gx, a11);
-          a12 = _mm256_fmadd_ps(gx, gy, a12);
-          a22 = _mm256_fmadd_ps(gy, gy, a22);
         }
+      }
+      if (!(ix >= 0 && iy >= 0 && ix + win <= I.cols - 1 && iy + win <= I.rows - 1))
+        edgeGradients(I, ix, iy, win, padded, a, b, Tx, Ty);
+      for (int k = 0; k < win * padded; k += 8) {
+        const __m256 gx = _mm256_loadu_ps(Tx + k), gy = _mm256_loadu_ps(Ty + k);
+        a11 = _mm256_fmadd_ps(gx, gx, a11);
+        a12 = _mm256_fmadd_ps(gx, gy, a12);
+        a22 = _mm256_fmadd_ps(gy, gy, a22);
       }
       const float A11 = horizontalSum(a11) * kNormalScale, A12 = horizontalSum(a12) * kNormalScale;
       const float A22 = horizontalSum(a22) * kNormalScale;
@@ -170,7 +223,7 @@ MONO_MSCKF_AVX2 void trackAvx2(const std::vector<cv::Mat>& prev_pyramid, const s
       const std::size_t jstep = J.step[0];
       for (int it = 0; it < max_iterations; ++it) {
         int jx = 0, jy = 0;
-        if (!floorToInt(next.x, &jx) || !floorToInt(next.y, &jy) || !windowInside(J, jx, jy, win, padded)) {
+        if (!floorToInt(next.x, &jx) || !floorToInt(next.y, &jy) || !windowInside(J, jx, jy, win, padded, 0)) {
           if (level == 0) (*status)[i] = 0;
           break;
         }
@@ -226,7 +279,11 @@ bool trackLucasKanade(const std::vector<cv::Mat>& prev_pyramid, const std::vecto
       params.window_px % 2 == 0 || params.max_level < 0)
     return false;
   // cv::calcOpticalFlowPyrLK also uses no more levels than both pyramids have.
-  const int levels = static_cast<int>(std::min(prev_pyramid.size(), next_pyramid.size()) / 2);
+  auto levels_of = [](const std::vector<cv::Mat>& pyr) {
+    const int stride = levelStride(pyr);
+    return (static_cast<int>(pyr.size()) + stride - 1) / stride;
+  };
+  const int levels = std::min(levels_of(prev_pyramid), levels_of(next_pyramid));
   const int max_level = std::min(params.max_level, levels - 1);
   if (max_level < 0 || !hasBorders(prev_pyramid, max_level + 1, params.window_px) ||
       !hasBorders(next_pyramid, max_level + 1, params.window_px))

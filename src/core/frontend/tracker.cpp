@@ -71,9 +71,17 @@ void KltTracker::lucasKanade(const std::vector<cv::Mat>& from_pyramid, const std
                            cv::OPTFLOW_USE_INITIAL_FLOW, options_.min_eig_threshold);
 }
 
+const cv::Mat* KltTracker::pyramidLevel(const std::vector<cv::Mat>& pyramid, int level) {
+  const std::size_t stride = pyramid.size() >= 2 && pyramid[1].type() == CV_16SC2 ? 2 : 1;
+  const std::size_t i = stride * static_cast<std::size_t>(level);
+  return level >= 0 && i < pyramid.size() ? &pyramid[i] : nullptr;
+}
+
 void KltTracker::buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const {
+  // Derivative images only for OpenCV's tracker: ours takes the gradients from the patch.
+  const bool with_derivatives = options_.opencv_lk || !lucasKanadeAvailable();
   cv::buildOpticalFlowPyramid(gray, *pyramid, cv::Size(options_.window_px, options_.window_px),
-                              options_.pyramid_levels - 1, true);
+                              options_.pyramid_levels - 1, with_derivatives);
 }
 
 void KltTracker::track(const std::vector<cv::Mat>& prev_pyramid, const std::vector<cv::Mat>& cur_pyramid,

@@ -48,8 +48,9 @@ struct KltOptions {
   double forward_basin_px = 3.0;
   int border_px = 2;              // tracked points closer than this to the edge are dropped
   // cv::calcOpticalFlowPyrLK instead of our AVX2 kernel (lucas_kanade.h), which CPUs without AVX2
-  // use anyway. The kernel is the same algorithm in float instead of fixed point: 3x faster per
-  // call on the renders' frames, and 99.6 % of the points land within 0.05 px of OpenCV's result.
+  // use anyway. The kernel is the same algorithm in float instead of fixed point: in the offline
+  // runner it takes 0.3x OpenCV's CPU time, and 99.2 % of the points land within 0.05 px of
+  // OpenCV's result on rotation warps of a real frame (test_lucas_kanade).
   bool opencv_lk = false;
 
   std::string validate() const;  // every bad value, one per line; empty when valid
@@ -69,9 +70,13 @@ class KltTracker {
  public:
   explicit KltTracker(const KltOptions& options) : options_(options) {}
 
-  // Pyramid (with derivatives) of an 8-bit gray image, built once per frame and reused as the
-  // "previous" pyramid at the next frame.
+  // Pyramid of an 8-bit gray image (cv::buildOpticalFlowPyramid, with derivative images only when
+  // OpenCV's tracker is used), built once per frame and reused as the "previous" pyramid at the next
+  // frame.
   void buildPyramid(const cv::Mat& gray, std::vector<cv::Mat>* pyramid) const;
+  // The image of a buildPyramid output at `level` (0: full resolution), with or without derivative
+  // entries between the images; null when the pyramid has no such level.
+  static const cv::Mat* pyramidLevel(const std::vector<cv::Mat>& pyramid, int level);
 
   // Tracks prev_px from prev to cur. predicted_px (same size as prev_px, or null) seeds the search.
   // fine_first (same size, or null: none) marks the points whose seed is trusted to be within a
